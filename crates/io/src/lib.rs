@@ -1,1 +1,227 @@
-//! TODO crate docs
+//! Point cloud and depth image I/O for the graspable-target-detection pipeline: the input
+//! stage of the thesis's Sec. 3.2 (point clouds from the SRL / ClimbLab repositories, depth
+//! images of the camera model of Sec. 2.5.1, Eq. 2-12) and the output of the rendered maps of
+//! Sec. 3.2.7. This crate only moves bytes; it implements no equation.
+//!
+//! - PCD v0.7 ([`read_pcd`], [`write_pcd`]): `ascii`, `binary` and `binary_compressed`
+//!   (LZF, column-major), any field order and numeric type, organized clouds with NaN holes,
+//!   `VIEWPOINT`, padding fields.
+//! - PLY ([`read_ply`], [`read_ply_cloud`], [`write_ply`]): `ascii`, `binary_little_endian`,
+//!   `binary_big_endian`; the vertex element as typed [`Column`]s, other elements skipped.
+//! - PNG ([`read_depth_png`], [`write_depth_png`], [`write_rgb_png`]): 16-bit grayscale depth,
+//!   8-bit RGB renders.
+//!
+//! Points cross the crate boundary as [`glam::DVec3`] in the file's units (metres for every
+//! cloud of this project). Readers are hostile-input safe: they never panic, validate every
+//! header value, check the byte length a header implies against the bytes present before
+//! allocating, and return an [`IoError`] that names the file, header line, field or element
+//! at fault.
+//!
+//! ```rust
+//! use glam::DVec3;
+//! use gtd_io::{read_cloud, write_pcd, Column, PcdFormat};
+//!
+//! let points = vec![DVec3::new(0.0, 0.0, 1.0), DVec3::new(0.25, -0.5, 1.5)];
+//! let mut file = Vec::new();
+//! write_pcd(&mut file, &points, &[Column::u32("rgb", vec![0xff0000, 0x00ff00])], PcdFormat::Binary)?;
+//! let cloud = read_cloud(&file)?;
+//! assert_eq!(cloud.points, points);
+//! assert_eq!(cloud.extra("rgb"), Some(&[16711680.0, 65280.0][..]));
+//! # Ok::<(), gtd_io::IoError>(())
+//! ```
+#![forbid(unsafe_code)]
+
+mod column;
+mod depth_png;
+mod error;
+mod pcd;
+mod ply;
+
+use std::path::Path;
+
+use glam::{DQuat, DVec3};
+
+pub use column::{Column, ColumnData, ScalarType};
+pub use depth_png::{read_depth_png, write_depth_png, write_rgb_png, MAX_IMAGE_PIXELS};
+pub use error::{IoError, WithPath};
+pub use pcd::MAX_PCD_UNCOMPRESSED_BYTES;
+pub use pcd::{
+    read_pcd, read_pcd_file, write_pcd, write_pcd_with, write_pcd_with_options, PcdFormat,
+    PcdWriteOptions,
+};
+pub use ply::{read_ply, read_ply_cloud, read_ply_file, write_ply, PlyFormat, PlyTable};
+
+/// The acquisition viewpoint a PCD file declares (`VIEWPOINT tx ty tz qw qx qy qz`):
+/// the sensor pose in the cloud's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Viewpoint {
+    /// Sensor origin in the cloud frame, metres.
+    pub translation: DVec3,
+    /// Sensor orientation in the cloud frame (unit quaternion).
+    pub rotation: DQuat,
+}
+
+impl Default for Viewpoint {
+    fn default() -> Self {
+        Viewpoint {
+            translation: DVec3::ZERO,
+            rotation: DQuat::IDENTITY,
+        }
+    }
+}
+
+/// A point cloud as read from a file.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PointCloud {
+    /// The finite points, in file order (non-finite ones are dropped).
+    pub points: Vec<DVec3>,
+    /// Declared width (points per row of an organized cloud; the point count otherwise).
+    pub width: u32,
+    /// Declared height (rows of an organized cloud; 1 otherwise).
+    pub height: u32,
+    /// The declared viewpoint, if the file has one.
+    pub viewpoint: Option<Viewpoint>,
+    /// How many points were dropped because x, y or z was NaN or infinite.
+    pub dropped_non_finite: usize,
+    /// Every field (PCD) or vertex property (PLY) name the file declared, in file order,
+    /// padding fields included.
+    pub fields: Vec<String>,
+    /// Per-point attributes other than x, y, z, as `(name, values)` in file order with `values`
+    /// aligned with `points` (rows of dropped points removed). PCD: every count-1 field that is
+    /// not padding (`intensity`, `normal_x`, `curvature`, …); `rgb`/`rgba` hold the packed
+    /// `0xAARRGGBB` integer whatever their declared TYPE. PLY: every scalar vertex property, plus
+    /// a packed `rgb` built from `uchar` `red`/`green`/`blue`.
+    pub extra: Vec<(String, Vec<f64>)>,
+}
+
+impl PointCloud {
+    /// The extra column named `name`, aligned with [`PointCloud::points`].
+    pub fn extra(&self, name: &str) -> Option<&[f64]> {
+        self.extra
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_slice())
+    }
+
+    /// Number of (finite) points.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether the cloud has no point.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+}
+
+/// Reads a point cloud from bytes, recognising PLY by its `ply` magic line and PCD by its
+/// header keywords.
+pub fn read_cloud(bytes: &[u8]) -> Result<PointCloud, IoError> {
+    if ply::looks_like_ply(bytes) {
+        read_ply_cloud(bytes)
+    } else if pcd::looks_like_pcd(bytes) {
+        read_pcd(bytes)
+    } else {
+        Err(IoError::UnknownFormat {
+            message: "neither a `ply` magic line nor a PCD header keyword at the start".into(),
+        })
+    }
+}
+
+/// Reads a `.pcd` or `.ply` file (by extension, case-insensitive; by content otherwise).
+/// Errors name the file.
+///
+/// ```rust
+/// let path = std::env::temp_dir().join(format!("gtd-io-doc-{}.ply", std::process::id()));
+/// let table = gtd_io::PlyTable {
+///     columns: vec![
+///         gtd_io::Column::f64("x", vec![1.0]),
+///         gtd_io::Column::f64("y", vec![2.0]),
+///         gtd_io::Column::f64("z", vec![3.0]),
+///     ],
+///     comments: vec![],
+/// };
+/// gtd_io::write_ply(std::fs::File::create(&path)?, &table, gtd_io::PlyFormat::Ascii)?;
+/// let cloud = gtd_io::read_cloud_file(&path)?;
+/// std::fs::remove_file(&path)?;
+/// assert_eq!(cloud.points, vec![glam::DVec3::new(1.0, 2.0, 3.0)]);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn read_cloud_file(path: &Path) -> Result<PointCloud, IoError> {
+    let extension = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match extension.as_deref() {
+        Some("pcd") => read_pcd_file(path),
+        Some("ply") => read_ply_file(path),
+        _ => {
+            let bytes = std::fs::read(path).with_path(path)?;
+            read_cloud(&bytes).with_path(path)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+
+    #[test]
+    fn read_cloud_sniffs_the_format() {
+        let pcd =
+            b"# .PCD v0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n";
+        assert_eq!(
+            read_cloud(pcd).unwrap().points,
+            vec![DVec3::new(1.0, 2.0, 3.0)]
+        );
+        let ply = b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n";
+        assert_eq!(
+            read_cloud(ply).unwrap().points,
+            vec![DVec3::new(1.0, 2.0, 3.0)]
+        );
+        assert!(matches!(
+            read_cloud(b"hello"),
+            Err(IoError::UnknownFormat { .. })
+        ));
+        assert!(matches!(
+            read_cloud(b""),
+            Err(IoError::UnknownFormat { .. })
+        ));
+    }
+
+    #[test]
+    fn read_cloud_file_by_extension_and_content() {
+        let dir = std::env::temp_dir().join(format!("gtd-io-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let points = vec![DVec3::new(1.0, 2.0, 3.0)];
+        let mut pcd = Vec::new();
+        write_pcd(&mut pcd, &points, &[], PcdFormat::Binary).unwrap();
+        for name in ["a.pcd", "a.PCD", "a.cloud"] {
+            std::fs::write(dir.join(name), &pcd).unwrap();
+            assert_eq!(
+                read_cloud_file(&dir.join(name)).unwrap().points,
+                points,
+                "{name}"
+            );
+        }
+        // A PCD named .ply is read as PLY and the error names the file.
+        std::fs::write(dir.join("wrong.ply"), &pcd).unwrap();
+        let err = read_cloud_file(&dir.join("wrong.ply")).unwrap_err();
+        assert_eq!(err.path(), Some(dir.join("wrong.ply").as_path()));
+        assert!(err.to_string().contains("PLY header line 1"), "{err}");
+        std::fs::write(dir.join("junk.bin"), b"\0\0").unwrap();
+        let err = read_cloud_file(&dir.join("junk.bin")).unwrap_err();
+        assert!(matches!(err.root(), IoError::UnknownFormat { .. }));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn with_path_keeps_the_innermost_file() {
+        let err = IoError::invalid("p", "m")
+            .with_path("inner")
+            .with_path("outer");
+        assert_eq!(err.path(), Some(Path::new("inner")));
+        assert_eq!(err.to_string(), "`inner`: invalid argument `p`: m");
+    }
+}

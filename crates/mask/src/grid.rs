@@ -35,13 +35,19 @@ impl GripperMask {
         counted: Option<Vec<bool>>,
     ) -> Result<Self, MaskError> {
         if side == 0 || side % 2 == 0 || side > 4096 {
-            return Err(MaskError::Shape(format!("side must be odd and in 1..=4095, got {side}")));
+            return Err(MaskError::Shape(format!(
+                "side must be odd and in 1..=4095, got {side}"
+            )));
         }
         if height == 0 || height > 4096 {
-            return Err(MaskError::Shape(format!("height must be in 1..=4096, got {height}")));
+            return Err(MaskError::Shape(format!(
+                "height must be in 1..=4096, got {height}"
+            )));
         }
         if h_add > 4096 {
-            return Err(MaskError::Shape(format!("h_add must be at most 4096, got {h_add}")));
+            return Err(MaskError::Shape(format!(
+                "h_add must be at most 4096, got {h_add}"
+            )));
         }
         let cells = side * side * height;
         if solid.len() != cells {
@@ -60,7 +66,13 @@ impl GripperMask {
             Some(c) => c,
             None => vec![true; cells],
         };
-        Ok(Self { side, height, h_add, solid, counted })
+        Ok(Self {
+            side,
+            height,
+            h_add,
+            solid,
+            counted,
+        })
     }
 
     /// Edge length of a layer in voxels (odd).
@@ -116,7 +128,10 @@ impl GripperMask {
     /// Solid cells per layer, `d = 0 … height−1`.
     pub fn layer_solid_counts(&self) -> Vec<usize> {
         let layer = self.side * self.side;
-        self.solid.chunks(layer).map(|c| c.iter().filter(|&&b| b).count()).collect()
+        self.solid
+            .chunks(layer)
+            .map(|c| c.iter().filter(|&&b| b).count())
+            .collect()
     }
 
     /// The solid cells as `(x, y, d)`, in layout order.

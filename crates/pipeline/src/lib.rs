@@ -1,1 +1,72 @@
-//! TODO crate docs
+//! Composes the SRL-GTD stages into one detector: point cloud (or a camera rig's depth images)
+//! in, Graspability Map, Curvature Map and ranked graspable targets out.
+//!
+//! Stage order (SPEC.md; thesis Sec. 3.2, Fig. 3-2): non-finite filter → voxel-grid
+//! downsampling (leaf = voxel size) → regression plane and terrain frame → interpolation (if on)
+//! → voxel grid → voxel matching → ground flag → convex peaks → combined criterion → targets.
+//! The [`Pipeline`] builds the gripper mask once and can be run on many clouds; every
+//! intermediate of a run is kept in the [`Detection`], with per-stage wall times.
+//!
+//! This crate does no file I/O: readers and writers live in `gtd-io`, the command line in
+//! `gtd-cli`.
+//!
+//! ```
+//! use glam::DVec3;
+//! use gtd_pipeline::{preset, Pipeline};
+//!
+//! // A 0.6 m × 0.6 m flat patch with a 10 cm-radius dome in the middle, sampled at 5 mm.
+//! let mut cloud = Vec::new();
+//! for i in 0..120 {
+//!     for j in 0..120 {
+//!         let (x, y) = (i as f64 * 0.005 - 0.3, j as f64 * 0.005 - 0.3);
+//!         let z = (0.01f64 - x * x - y * y).max(0.0).sqrt();
+//!         cloud.push(DVec3::new(x, y, z - 1.0));
+//!     }
+//! }
+//! let mut config = preset("scenario4-prescan").unwrap();
+//! config.curvature.enabled = false;
+//! let pipeline = Pipeline::new(config).unwrap();
+//! let detection = pipeline.run(&cloud).unwrap();
+//! assert!(!detection.scores.is_empty());
+//! ```
+
+mod config;
+mod run;
+
+pub use config::{
+    preset, preset_description, Config, Criterion, CurvatureConfig, GridConfig, GripperConfig,
+    GripperParamsConfig, MaskModelName, MatchingConfig, OrientationConfig, OrientationModeName,
+    PreprocessConfig, PRESET_NAMES,
+};
+pub use run::{Detection, Pipeline, StageTime, TargetReport};
+
+/// Errors of the pipeline: a bad parameter, or a stage that refused its input.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// A config file that does not parse.
+    #[error("config: {0}")]
+    Config(String),
+    /// A parameter outside its valid range.
+    #[error("parameter `{name}`: {why}")]
+    Parameter {
+        /// The parameter as spelt in the TOML config.
+        name: String,
+        /// What is wrong with it.
+        why: String,
+    },
+    /// A stage failed on this input.
+    #[error("{stage}: {message}")]
+    Stage {
+        /// Which stage.
+        stage: &'static str,
+        /// The stage's error.
+        message: String,
+    },
+}
+
+pub(crate) fn stage_error(stage: &'static str) -> impl Fn(&dyn std::fmt::Display) -> PipelineError {
+    move |e| PipelineError::Stage {
+        stage,
+        message: e.to_string(),
+    }
+}

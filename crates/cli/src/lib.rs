@@ -1,0 +1,149 @@
+//! `gtd` — graspable target detection for climbing robots (SRL-GTD), on the command line.
+//!
+//! The binary `gtd` is [`main_entry`]; the modules are public so that `xtask` and tests reuse
+//! the map writers and the scenario reports.
+//!
+//! Exit status: 0 success, 1 input or processing error, 2 usage error. Every error names the
+//! file, field or parameter at fault.
+
+pub mod depth_input;
+pub mod detect;
+pub mod error;
+pub mod eval_cmd;
+pub mod maps;
+pub mod mask_cmd;
+pub mod output;
+pub mod progress;
+pub mod render_cmd;
+pub mod rig_file;
+pub mod scenario;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+pub use error::CliError;
+
+/// Graspable target detection for legged climbing robots: point cloud in, Graspability Map and
+/// ranked grasp targets out (thesis "Graspable Target Detection for Hexapod Robots", SRL-GTD).
+#[derive(Debug, Parser)]
+#[command(name = "gtd", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Detect graspable points and targets in a point cloud (.pcd or .ply).
+    Detect(detect::DetectArgs),
+    /// Print the gripper mask for a gripper and voxel size.
+    Mask(mask_cmd::MaskArgs),
+    /// Evaluate a graspability map (or a score table) against field-test labels: ROC, AUC, accuracy.
+    Eval(eval_cmd::EvalArgs),
+    /// Run the built-in demo: the primitive-shape scene of the thesis, end to end.
+    Demo(scenario::DemoArgs),
+    /// Make synthetic input: a sampled cloud, or a simulated camera rig's depth images.
+    Simulate(scenario::SimulateArgs),
+    /// Render a map directory as PNG images (top and oblique views, curvature map).
+    Render(render_cmd::RenderArgs),
+    /// Write a self-contained interactive 3-D HTML viewer of a map directory.
+    View(render_cmd::ViewArgs),
+    /// List the parameter presets of the thesis (Tab. 2-1).
+    Presets,
+    /// Print a complete TOML config to start from.
+    Config {
+        /// Preset to start from.
+        #[arg(long, default_value = "scenario4-prescan")]
+        preset: String,
+    },
+}
+
+/// `on` / `off` switches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum OnOff {
+    /// Enabled.
+    On,
+    /// Disabled.
+    Off,
+}
+
+/// Parses the command line, runs the command, prints any error; the process exit code.
+pub fn main_entry() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Detect(args) => detect::run(&args),
+        Command::Mask(args) => mask_cmd::run(&args),
+        Command::Eval(args) => eval_cmd::run(&args),
+        Command::Demo(args) => scenario::run_demo(&args),
+        Command::Render(args) => render_cmd::run_render(&args),
+        Command::View(args) => render_cmd::run_view(&args),
+        Command::Simulate(args) => scenario::run_simulate(&args),
+        Command::Presets => {
+            print_presets();
+            Ok(())
+        }
+        Command::Config { preset } => gtd_pipeline::preset(&preset)
+            .map(|c| print!("{}", c.to_toml()))
+            .map_err(CliError::from),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("gtd: error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+fn print_presets() {
+    println!(
+        "{:<20} {:>9} {:>6} {:>5} {:>7} {:>9} {:>7}  description",
+        "preset", "voxel[m]", "H_add", "TSV", "interp", "ground[m]", "thresh"
+    );
+    for name in gtd_pipeline::PRESET_NAMES {
+        if let Ok(c) = gtd_pipeline::preset(name) {
+            println!(
+                "{:<20} {:>9} {:>6} {:>5} {:>7} {:>9} {:>7}  {}",
+                name,
+                c.grid.voxel_size,
+                c.matching.h_add,
+                c.matching.tsv,
+                if c.preprocess.interpolate {
+                    "yes"
+                } else {
+                    "no"
+                },
+                c.matching.ground_threshold,
+                c.matching.graspability_threshold,
+                gtd_pipeline::preset_description(name)
+            );
+        }
+    }
+    println!(
+        "\nAll presets use the SCAR-E gripper (--gripper to change) and curvature radius 0.09 m."
+    );
+}
+
+/// Parses `X,Y,Z`.
+pub fn parse_vec3(s: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!(
+            "expected three comma-separated numbers X,Y,Z, got `{s}`"
+        ));
+    }
+    let mut v = [0.0; 3];
+    for (slot, p) in v.iter_mut().zip(&parts) {
+        let x: f64 = p.parse().map_err(|_| format!("`{p}` is not a number"))?;
+        if !x.is_finite() {
+            return Err(format!("`{p}` is not finite"));
+        }
+        *slot = x;
+    }
+    Ok(v)
+}
+
+/// A path argument.
+pub type PathArg = PathBuf;

@@ -1,0 +1,536 @@
+//! Stage 8: normals, signed principal curvatures and convex-peak classification.
+
+use glam::DVec3;
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
+
+use crate::eigen::symmetric_eigen3;
+use crate::{build_tree, validate_points, ConvexError};
+
+/// Unknowns of the quadric h = a·u² + b·u·v + c·v² + d·u + e·v + f.
+const QUADRIC_UNKNOWNS: usize = 6;
+
+/// Relative pivot below which the (equilibrated) quadric normal equations count as singular.
+///
+/// After equilibration the matrix has a unit diagonal, so a Cholesky pivot of 1e-10 means the
+/// condition number exceeds ~1e10: the fitted coefficients would be dominated by rounding.
+const SINGULAR_PIVOT: f64 = 1e-10;
+
+/// Relative size of the middle PCA eigenvalue below which the neighbourhood is a line (or a
+/// point) and has no defined normal.
+const DEGENERATE_SPREAD: f64 = 1e-12;
+
+/// Parameters of the curvature estimation (SPEC stage 8).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CurvatureParams {
+    /// Neighbourhood radius in metres (thesis Sec. 3.2.6: 0.09 m for SCAR-E, roughly the mean
+    /// radius of the gripping extent; 0.03 m for HubRobo). Must be finite and > 0.
+    pub radius: f64,
+    /// Fewest neighbours (the point itself included) for which a point is classified; points with
+    /// fewer are [`SurfaceClass::Unclassified`]. Values below 6 (the quadric's unknowns) act as 6.
+    ///
+    /// Default 12: twice the six unknowns of the quadric, so that every fit is over-determined by
+    /// at least as many equations as it has unknowns and a single outlier cannot be interpolated
+    /// exactly. At the thesis's 1 cm voxels and 0.09 m radius a surface point has ~250
+    /// neighbours, so the floor only bites at cloud borders and on isolated specks.
+    pub min_neighbors: usize,
+    /// Floor of the Gaussian curvature K = k1·k2 in 1/m² above which an elliptic point counts as
+    /// a convex peak. Must be finite and ≥ 0.
+    ///
+    /// Default 1.0 1/m², i.e. a geometric-mean curvature radius of 1 m: far above the noise of a
+    /// plane with σ = 1 mm sampled at 1 cm and fitted over 0.09 m (|K| ≲ 0.05 1/m², checked by a
+    /// unit test), and far below any graspable dome (a hemisphere of radius 0.25 m has
+    /// K = 16 1/m²). The thesis used K > 0, which lets noise on flat ground through.
+    pub k_min: f64,
+}
+
+impl Default for CurvatureParams {
+    fn default() -> Self {
+        Self {
+            radius: 0.09,
+            min_neighbors: 12,
+            k_min: 1.0,
+        }
+    }
+}
+
+impl CurvatureParams {
+    /// Checks the parameters; the error names the field at fault.
+    pub fn validate(&self) -> Result<(), ConvexError> {
+        if !(self.radius.is_finite() && self.radius > 0.0) {
+            return Err(ConvexError::InvalidParameter {
+                name: "radius",
+                reason: format!("must be finite and > 0, got {}", self.radius),
+            });
+        }
+        if !(self.k_min.is_finite() && self.k_min >= 0.0) {
+            return Err(ConvexError::InvalidParameter {
+                name: "k_min",
+                reason: format!("must be finite and >= 0, got {}", self.k_min),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Classification of one point of the surface.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SurfaceClass {
+    /// Elliptic point bending away from its sky-facing normal: K > k_min, k1 ≥ k2 > 0, n_z > 0.
+    ConvexPeak,
+    /// Curvature was estimated, but the point is not a convex peak (plane, bowl, saddle, ridge,
+    /// weak dome with K ≤ k_min, or a normal without a positive z component).
+    NotPeak,
+    /// Too few neighbours, a degenerate (collinear) neighbourhood or a singular quadric fit:
+    /// nothing is guessed.
+    Unclassified,
+}
+
+/// Normal and signed principal curvatures of one point.
+///
+/// Sign convention: curvatures are positive where the surface bends *away* from its outward,
+/// sky-facing normal `normal` — a sphere of radius R seen from outside (a dome) has
+/// k1 = k2 = +1/R, a bowl has k1, k2 < 0, a saddle k1 > 0 > k2, a cylinder lying on the ground
+/// k1 = 1/R, k2 = 0, a plane k1 = k2 = 0. Always k1 ≥ k2.
+///
+/// For [`SurfaceClass::Unclassified`] points `normal`, `k1` and `k2` are NaN (so that they cannot
+/// be mistaken for a plane); `neighbors` is still the number of neighbours found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointCurvature {
+    /// Unit surface normal from local PCA, oriented so that n_z ≥ 0 in the terrain frame.
+    pub normal: DVec3,
+    /// Larger signed principal curvature in 1/m.
+    pub k1: f64,
+    /// Smaller signed principal curvature in 1/m.
+    pub k2: f64,
+    /// Peak classification.
+    pub class: SurfaceClass,
+    /// Number of neighbours within the radius, the point itself included.
+    pub neighbors: u32,
+}
+
+impl PointCurvature {
+    /// Gaussian curvature K = k1·k2 in 1/m² (Eq. 3-19).
+    pub fn gaussian(&self) -> f64 {
+        self.k1 * self.k2
+    }
+
+    /// Mean curvature (k1 + k2)/2 in 1/m, positive for domes.
+    pub fn mean(&self) -> f64 {
+        0.5 * (self.k1 + self.k2)
+    }
+
+    /// Whether the point is a convex peak.
+    pub fn is_peak(&self) -> bool {
+        self.class == SurfaceClass::ConvexPeak
+    }
+
+    fn unclassified(neighbors: u32) -> Self {
+        Self {
+            normal: DVec3::NAN,
+            k1: f64::NAN,
+            k2: f64::NAN,
+            class: SurfaceClass::Unclassified,
+            neighbors,
+        }
+    }
+}
+
+/// Estimates the normal and signed principal curvatures of every point and classifies convex
+/// peaks (SPEC stage 8, thesis Sec. 3.2.6, Listing 3.2).
+///
+/// `points` must be in the terrain frame (z up = sky). For each point:
+/// 1. neighbours within `params.radius` (inclusive) from a k-d tree;
+/// 2. normal = eigenvector of the smallest eigenvalue of the neighbourhood covariance, oriented to
+///    +z_T (not toward the map origin, which loses every convex point facing away from it — the
+///    defect of the thesis's Fig. 4-8c and A2-2);
+/// 3. least-squares quadric h = a·u² + b·u·v + c·v² + d·u + e·v + f of the neighbours' heights
+///    along the normal in the tangent frame (u, v, n) centred at the point, scaled by the radius;
+/// 4. principal curvatures of that graph at (0, 0) from its first and second fundamental forms,
+///    signed as documented on [`PointCurvature`];
+/// 5. convex peak ⇔ K > `k_min`, k2 > 0 (hence k1 > 0) and n_z > 0.
+///
+/// The output has one entry per input point, in input order; it is bit-identical for any rayon
+/// thread count (each point is computed independently and the k-d tree is built serially).
+///
+/// # Errors
+/// [`ConvexError::InvalidParameter`] for a radius that is not finite and positive or a negative /
+/// non-finite `k_min`; [`ConvexError::NonFinite`] / [`ConvexError::CoordinateOutOfRange`] for a
+/// bad point; [`ConvexError::TooManyPoints`] beyond `u32::MAX` points.
+///
+/// # Example
+/// ```rust
+/// use glam::DVec3;
+/// use gtd_convex::{compute_curvature, CurvatureParams, SurfaceClass};
+///
+/// // A dome: sphere of radius 0.5 m seen from above, sampled on a 1 cm grid.
+/// let r = 0.5_f64;
+/// let mut points = Vec::new();
+/// for i in -15..=15 {
+///     for j in -15..=15 {
+///         let (x, y) = (i as f64 * 0.01, j as f64 * 0.01);
+///         points.push(DVec3::new(x, y, (r * r - x * x - y * y).sqrt()));
+///     }
+/// }
+/// let params = CurvatureParams { radius: 0.05, ..CurvatureParams::default() };
+/// let curvature = compute_curvature(&points, &params)?;
+/// let top = &curvature[points.len() / 2]; // the grid centre (0, 0)
+/// assert_eq!(top.class, SurfaceClass::ConvexPeak);
+/// assert!((top.k1 - 2.0).abs() < 0.05 && (top.k2 - 2.0).abs() < 0.05);
+/// assert!(top.normal.z > 0.999);
+/// # Ok::<(), gtd_convex::ConvexError>(())
+/// ```
+pub fn compute_curvature(
+    points: &[DVec3],
+    params: &CurvatureParams,
+) -> Result<Vec<PointCurvature>, ConvexError> {
+    params.validate()?;
+    validate_points("points", points)?;
+    if points.is_empty() {
+        return Ok(Vec::new());
+    }
+    let tree = build_tree("points", points)?;
+    let estimator = Estimator {
+        points,
+        tree: &tree,
+        radius: params.radius,
+        radius_squared: params.radius * params.radius,
+        min_neighbors: params.min_neighbors.max(QUADRIC_UNKNOWNS),
+        k_min: params.k_min,
+    };
+    Ok(points
+        .par_iter()
+        .map_init(
+            || Vec::with_capacity(512),
+            |offsets, &point| estimator.estimate(point, offsets),
+        )
+        .collect())
+}
+
+/// Shared, read-only state of one `compute_curvature` call.
+struct Estimator<'a> {
+    points: &'a [DVec3],
+    tree: &'a ImmutableKdTree<f64, 3>,
+    radius: f64,
+    radius_squared: f64,
+    min_neighbors: usize,
+    k_min: f64,
+}
+
+impl Estimator<'_> {
+    /// Curvature of one point; `offsets` is a reusable per-thread buffer.
+    fn estimate(&self, point: DVec3, offsets: &mut Vec<DVec3>) -> PointCurvature {
+        // Offsets from the query point in units of the radius: every component lies in [-1, 1],
+        // which keeps the covariance and the quadric normal equations well scaled, and lets the
+        // covariance be accumulated in one pass without cancellation.
+        let inv_radius = 1.0 / self.radius;
+        offsets.clear();
+        self.tree
+            .query(&point.to_array())
+            .within::<SquaredEuclidean<f64>>(self.radius_squared)
+            .unsorted()
+            .visit(|found| {
+                if let Some(&q) = self.points.get(found.item as usize) {
+                    offsets.push((q - point) * inv_radius);
+                }
+            });
+        let count = u32::try_from(offsets.len()).unwrap_or(u32::MAX);
+        if offsets.len() < self.min_neighbors {
+            return PointCurvature::unclassified(count);
+        }
+        let Some(normal) = pca_normal(offsets) else {
+            return PointCurvature::unclassified(count);
+        };
+        let (tangent_u, tangent_v) = normal.any_orthonormal_pair();
+        let Some([a, b, c, d, e, _f]) = fit_quadric(offsets, tangent_u, tangent_v, normal) else {
+            return PointCurvature::unclassified(count);
+        };
+
+        // Back to metres: h = r·ĥ(u/r, v/r), so second derivatives gain a factor 1/r and first
+        // derivatives are unchanged.
+        let h_uu = 2.0 * a * inv_radius;
+        let h_uv = b * inv_radius;
+        let h_vv = 2.0 * c * inv_radius;
+        let (k1, k2) = signed_principal_curvatures(d, e, h_uu, h_uv, h_vv);
+        if !(k1.is_finite() && k2.is_finite()) {
+            return PointCurvature::unclassified(count);
+        }
+        let class = if k1 * k2 > self.k_min && k2 > 0.0 && normal.z > 0.0 {
+            SurfaceClass::ConvexPeak
+        } else {
+            SurfaceClass::NotPeak
+        };
+        PointCurvature {
+            normal,
+            k1,
+            k2,
+            class,
+            neighbors: count,
+        }
+    }
+}
+
+/// Least-squares quadric ĥ = a·u² + b·u·v + c·v² + d·u + e·v + f of the offsets' heights along
+/// `normal` in the tangent frame; `None` if the normal equations are singular.
+fn fit_quadric(
+    offsets: &[DVec3],
+    tangent_u: DVec3,
+    tangent_v: DVec3,
+    normal: DVec3,
+) -> Option<[f64; QUADRIC_UNKNOWNS]> {
+    // The 6×6 normal matrix only holds 15 distinct monomial sums (u^i·v^j, i + j ≤ 4) and the
+    // right-hand side 6 more (h·u^i·v^j, i + j ≤ 2): 21 accumulations per neighbour instead of 27.
+    let mut m = [0.0f64; 15];
+    let mut r = [0.0f64; 6];
+    for offset in offsets {
+        let u = offset.dot(tangent_u);
+        let v = offset.dot(tangent_v);
+        let h = offset.dot(normal);
+        let (uu, uv, vv) = (u * u, u * v, v * v);
+        let terms = [
+            uu * uu,
+            uu * uv,
+            uu * vv,
+            uv * vv,
+            vv * vv,
+            uu * u,
+            uu * v,
+            u * vv,
+            v * vv,
+            uu,
+            uv,
+            vv,
+            u,
+            v,
+            1.0,
+        ];
+        for (sum, term) in m.iter_mut().zip(terms) {
+            *sum += term;
+        }
+        for (sum, term) in r.iter_mut().zip([uu, uv, vv, u, v, 1.0]) {
+            *sum += h * term;
+        }
+    }
+    let [u4, u3v, u2v2, uv3, v4, u3, u2v, uv2, v3, u2, uv, v2, u1, v1, n] = m;
+    // Rows/columns in the order of the unknowns (a, b, c, d, e, f) ↔ (u², uv, v², u, v, 1).
+    let normal_matrix = [
+        [u4, u3v, u2v2, u3, u2v, u2],
+        [u3v, u2v2, uv3, u2v, uv2, uv],
+        [u2v2, uv3, v4, uv2, v3, v2],
+        [u3, u2v, uv2, u2, uv, u1],
+        [u2v, uv2, v3, uv, v2, v1],
+        [u2, uv, v2, u1, v1, n],
+    ];
+    solve_spd(normal_matrix, r)
+}
+
+/// Unit normal of a neighbourhood by PCA, oriented to the sky (+z); `None` when the
+/// neighbourhood is collinear or a single point.
+fn pca_normal(offsets: &[DVec3]) -> Option<DVec3> {
+    if offsets.is_empty() {
+        return None;
+    }
+    // One pass over raw moments: the offsets are relative to the query point and bounded by 1,
+    // so E[x·xᵀ] − E[x]·E[x]ᵀ loses nothing noticeable to cancellation.
+    let mut sum = DVec3::ZERO;
+    let (mut xx, mut xy, mut xz, mut yy, mut yz, mut zz) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for &o in offsets {
+        sum += o;
+        xx += o.x * o.x;
+        xy += o.x * o.y;
+        xz += o.x * o.z;
+        yy += o.y * o.y;
+        yz += o.y * o.z;
+        zz += o.z * o.z;
+    }
+    let count = offsets.len() as f64;
+    let mean = sum / count;
+    let covariance = [
+        [
+            xx / count - mean.x * mean.x,
+            xy / count - mean.x * mean.y,
+            xz / count - mean.x * mean.z,
+        ],
+        [
+            0.0,
+            yy / count - mean.y * mean.y,
+            yz / count - mean.y * mean.z,
+        ],
+        [0.0, 0.0, zz / count - mean.z * mean.z],
+    ];
+    let eigen = symmetric_eigen3(covariance);
+    let [_, middle, largest] = eigen.values;
+    if !(largest > 0.0 && middle > DEGENERATE_SPREAD * largest) {
+        return None;
+    }
+    let normal = eigen.vectors[0].normalize_or_zero();
+    if normal == DVec3::ZERO {
+        return None;
+    }
+    Some(orient_to_sky(normal))
+}
+
+/// Flips `normal` into the upper half space; an exactly horizontal normal gets a fixed, documented
+/// tie-break (first non-zero of x, y positive) so that the result stays deterministic.
+fn orient_to_sky(normal: DVec3) -> DVec3 {
+    let flip = if normal.z != 0.0 {
+        normal.z < 0.0
+    } else if normal.x != 0.0 {
+        normal.x < 0.0
+    } else {
+        normal.y < 0.0
+    };
+    if flip {
+        -normal
+    } else {
+        normal
+    }
+}
+
+/// Solves the symmetric positive (semi)definite system `m·x = rhs` (upper triangle of `m` read)
+/// by Jacobi equilibration and Cholesky; `None` if the system is numerically singular.
+// Dense fixed-size linear algebra reads best with indices; every bound is the constant N.
+#[allow(clippy::needless_range_loop)]
+fn solve_spd(
+    mut m: [[f64; QUADRIC_UNKNOWNS]; QUADRIC_UNKNOWNS],
+    rhs: [f64; QUADRIC_UNKNOWNS],
+) -> Option<[f64; QUADRIC_UNKNOWNS]> {
+    const N: usize = QUADRIC_UNKNOWNS;
+    // Mirror the upper triangle; all indices below are loop-bounded by N, the array size.
+    for i in 0..N {
+        for j in 0..i {
+            m[i][j] = m[j][i];
+        }
+    }
+    // Equilibrate to a unit diagonal so that the pivot threshold is scale free.
+    let mut scale = [0.0f64; N];
+    for i in 0..N {
+        if !(m[i][i] > 0.0 && m[i][i].is_finite()) {
+            return None;
+        }
+        scale[i] = 1.0 / m[i][i].sqrt();
+    }
+    for i in 0..N {
+        for j in 0..N {
+            m[i][j] *= scale[i] * scale[j];
+        }
+    }
+    // In-place Cholesky: lower triangle of `m` becomes L with m = L·Lᵀ.
+    for j in 0..N {
+        let mut pivot = m[j][j];
+        for k in 0..j {
+            pivot -= m[j][k] * m[j][k];
+        }
+        if pivot.is_nan() || pivot <= SINGULAR_PIVOT {
+            return None;
+        }
+        let diagonal = pivot.sqrt();
+        m[j][j] = diagonal;
+        for i in (j + 1)..N {
+            let mut value = m[i][j];
+            for k in 0..j {
+                value -= m[i][k] * m[j][k];
+            }
+            m[i][j] = value / diagonal;
+        }
+    }
+    // Forward then backward substitution on the scaled right-hand side.
+    let mut y = [0.0f64; N];
+    for i in 0..N {
+        let mut value = rhs[i] * scale[i];
+        for k in 0..i {
+            value -= m[i][k] * y[k];
+        }
+        y[i] = value / m[i][i];
+    }
+    let mut x = [0.0f64; N];
+    for i in (0..N).rev() {
+        let mut value = y[i];
+        for k in (i + 1)..N {
+            value -= m[k][i] * x[k];
+        }
+        x[i] = value / m[i][i];
+    }
+    let solution = std::array::from_fn(|i| x[i] * scale[i]);
+    Some(solution)
+}
+
+/// Signed principal curvatures (k1 ≥ k2) at the origin of the graph h(u, v) with gradient
+/// (h_u, h_v) and Hessian (h_uu, h_uv, h_vv).
+///
+/// Exact formulas for a Monge patch: with W² = 1 + h_u² + h_v², the Gaussian curvature is
+/// K = (h_uu·h_vv − h_uv²)/W⁴ and the mean curvature with respect to the upward normal is
+/// H = ((1 + h_v²)·h_uu − 2·h_u·h_v·h_uv + (1 + h_u²)·h_vv)/(2·W³). The upward normal is the
+/// sky-facing one, and a dome has H < 0 with respect to it, so the signed mean curvature is −H;
+/// K is unchanged by the sign flip. The principal curvatures are −H ± √(H² − K).
+fn signed_principal_curvatures(h_u: f64, h_v: f64, h_uu: f64, h_uv: f64, h_vv: f64) -> (f64, f64) {
+    let w_squared = 1.0 + h_u * h_u + h_v * h_v;
+    let gaussian = (h_uu * h_vv - h_uv * h_uv) / (w_squared * w_squared);
+    let mean_upward = ((1.0 + h_v * h_v) * h_uu - 2.0 * h_u * h_v * h_uv
+        + (1.0 + h_u * h_u) * h_vv)
+        / (2.0 * w_squared * w_squared.sqrt());
+    let mean = -mean_upward;
+    // H² − K ≥ 0 analytically; clamp the rounding error.
+    let spread = (mean * mean - gaussian).max(0.0).sqrt();
+    (mean + spread, mean - spread)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn graph_curvatures_of_paraboloids() {
+        // h = -(u² + v²)/(2R): dome of radius R at its top.
+        let (k1, k2) = signed_principal_curvatures(0.0, 0.0, -2.0, 0.0, -2.0);
+        assert!((k1 - 2.0).abs() < 1e-12 && (k2 - 2.0).abs() < 1e-12);
+        let (k1, k2) = signed_principal_curvatures(0.0, 0.0, 2.0, 0.0, 2.0);
+        assert!((k1 + 2.0).abs() < 1e-12 && (k2 + 2.0).abs() < 1e-12);
+        // Saddle h = u·v: principal curvatures ±1.
+        let (k1, k2) = signed_principal_curvatures(0.0, 0.0, 0.0, 1.0, 0.0);
+        assert!((k1 - 1.0).abs() < 1e-12 && (k2 + 1.0).abs() < 1e-12);
+        // Tilted cylinder h = u·t − v²/2: the gradient shortens nothing along v.
+        let (k1, k2) = signed_principal_curvatures(0.5, 0.0, 0.0, 0.0, -1.0);
+        assert!(k2.abs() < 1e-12);
+        assert!((k1 - 1.0 / 1.25f64.sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn spd_solver_solves_and_detects_singularity() {
+        let mut m = [[0.0; 6]; 6];
+        for (i, row) in m.iter_mut().enumerate() {
+            for (j, entry) in row.iter_mut().enumerate() {
+                *entry = if i == j { 4.0 + i as f64 } else { 0.5 };
+            }
+        }
+        let x_true = [1.0, -2.0, 3.0, 0.5, -0.25, 7.0];
+        let mut rhs = [0.0; 6];
+        for i in 0..6 {
+            rhs[i] = (0..6).map(|j| m[i][j] * x_true[j]).sum();
+        }
+        let x = solve_spd(m, rhs).unwrap();
+        for i in 0..6 {
+            assert!((x[i] - x_true[i]).abs() < 1e-12);
+        }
+        // Two identical columns: singular.
+        let mut singular = [[1.0; 6]; 6];
+        for (i, row) in singular.iter_mut().enumerate() {
+            row[i] = 2.0;
+        }
+        for row in singular.iter_mut() {
+            row[1] = row[0];
+        }
+        singular[1] = singular[0];
+        assert!(solve_spd(singular, rhs).is_none());
+    }
+
+    #[test]
+    fn horizontal_normal_tie_break() {
+        assert_eq!(orient_to_sky(DVec3::new(-1.0, 0.0, 0.0)), DVec3::X);
+        assert_eq!(orient_to_sky(DVec3::new(0.0, -1.0, 0.0)), DVec3::Y);
+        assert_eq!(
+            orient_to_sky(DVec3::new(0.0, 0.6, -0.8)),
+            DVec3::new(0.0, -0.6, 0.8)
+        );
+    }
+}

@@ -1,0 +1,422 @@
+use super::*;
+use gtd_camera::{DepthEncoding, Intrinsics, RangeLimits};
+use proptest::prelude::*;
+use std::collections::BTreeMap;
+use std::f64::consts::{FRAC_PI_2, PI};
+
+fn close(a: DVec3, b: DVec3, tol: f64) -> bool {
+    (a - b).length() <= tol
+}
+
+fn bits(points: &[DVec3]) -> Vec<[u64; 3]> {
+    points
+        .iter()
+        .map(|p| p.to_array().map(f64::to_bits))
+        .collect()
+}
+
+/// One image per camera of `rig`, all "no return" except `(col, row)` at raw depth `raw`.
+fn single_pixel_images(rig: &Rig, col: u32, row: u32, raw: u16) -> Vec<DepthImage> {
+    rig.cameras
+        .iter()
+        .map(|c| {
+            let mut image =
+                DepthImage::filled(c.camera.intrinsics.width, c.camera.intrinsics.height, 0)
+                    .unwrap();
+            image.set(col, row, raw).unwrap();
+            image
+        })
+        .collect()
+}
+
+#[test]
+fn scar_e_rig_matches_the_specified_geometry() {
+    let rig = Rig::scar_e();
+    assert_eq!(rig.cameras.len(), 6);
+    assert_eq!(Rig::new(rig.cameras.clone()).unwrap(), rig);
+    let (sin30, cos30) = (0.5, 3f64.sqrt() / 2.0);
+    for (k, mounted) in rig.cameras.iter().enumerate() {
+        assert_eq!(mounted.name, format!("cam{k}"));
+        assert_eq!(mounted.camera, Camera::d435i());
+        let yaw = (k as f64 * 60.0).to_radians();
+        let (s, c) = yaw.sin_cos();
+        let centre = 0.2 * DVec3::new(c, s, 0.0);
+        assert!(close(mounted.pose.translation, centre, 1e-15));
+        for depth in [0.3, 1.0, 1.5] {
+            // The optical-axis point at depth D.
+            let on_axis = mounted.pose.transform_point(DVec3::new(0.0, 0.0, depth));
+            let expected = centre + depth * DVec3::new(cos30 * c, cos30 * s, -sin30);
+            assert!(
+                close(on_axis, expected, 1e-12),
+                "camera {k}: {on_axis} vs {expected}"
+            );
+        }
+        // Image right is robot "clockwise" (horizontal), image down has a −z component.
+        let right = mounted.pose.transform_vector(DVec3::X);
+        assert!(close(right, DVec3::new(s, -c, 0.0), 1e-12));
+        let down = mounted.pose.transform_vector(DVec3::Y);
+        assert!(close(
+            down,
+            DVec3::new(-sin30 * c, -sin30 * s, -cos30),
+            1e-12
+        ));
+    }
+}
+
+#[test]
+fn merged_pixel_lands_where_the_rig_says() {
+    let rig = Rig::scar_e();
+    let k = Camera::d435i().intrinsics;
+    // Pixel (320, 180) has its centre half a pixel right of and below the optical axis.
+    let images = single_pixel_images(&rig, 320, 180, 1000);
+    let cloud = merge(&rig, &images).unwrap();
+    assert_eq!(cloud.len(), 6);
+    let (sin30, cos30) = (0.5, 3f64.sqrt() / 2.0);
+    for (idx, p) in cloud.iter().enumerate() {
+        let (s, c) = (idx as f64 * PI / 3.0).sin_cos();
+        let forward = DVec3::new(cos30 * c, cos30 * s, -sin30);
+        let right = DVec3::new(s, -c, 0.0);
+        let down = forward.cross(right);
+        let expected =
+            0.2 * DVec3::new(c, s, 0.0) + 1.0 * forward + 0.5 / k.fu * right + 0.5 / k.fv * down;
+        assert!(
+            close(*p, expected, 1e-12),
+            "camera {idx}: {p} vs {expected}"
+        );
+    }
+}
+
+#[test]
+fn merge_concatenates_in_camera_order_and_is_thread_count_independent() {
+    let rig = Rig::scar_e_with(0.4, 0.25);
+    let images: Vec<DepthImage> = (0..6u16)
+        .map(|k| {
+            let data = (0..640u32 * 360)
+                .map(|i| ((i % 1600) as u16 + 100 * k) % 1700)
+                .collect();
+            DepthImage::new(640, 360, data).unwrap()
+        })
+        .collect();
+    let per_camera = merge_per_camera(&rig, &images).unwrap();
+    let merged = merge(&rig, &images).unwrap();
+    assert_eq!(merged, per_camera.concat());
+    for ((mounted, image), points) in rig.cameras.iter().zip(&images).zip(&per_camera) {
+        let expected: Vec<DVec3> = mounted
+            .camera
+            .back_project(image)
+            .unwrap()
+            .into_iter()
+            .map(|p| mounted.pose.transform_point(p))
+            .collect();
+        assert_eq!(points, &expected);
+    }
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let serial = one_thread.install(|| merge(&rig, &images).unwrap());
+    assert_eq!(bits(&serial), bits(&merged));
+}
+
+#[test]
+fn merge_reports_count_and_size_mismatches() {
+    let rig = Rig::scar_e();
+    let images = single_pixel_images(&rig, 0, 0, 500);
+    let err = merge(&rig, &images[..5]).unwrap_err();
+    assert_eq!(
+        err,
+        MergeError::ImageCountMismatch {
+            expected: 6,
+            actual: 5
+        }
+    );
+    assert!(err.to_string().contains('5') && err.to_string().contains('6'));
+
+    let mut wrong = images.clone();
+    wrong[3] = DepthImage::filled(320, 180, 500).unwrap();
+    let err = merge(&rig, &wrong).unwrap_err();
+    assert!(
+        matches!(&err, MergeError::Camera { camera, .. } if camera == "cam3"),
+        "{err}"
+    );
+    assert!(err.to_string().contains("cam3"));
+}
+
+#[test]
+fn rig_validation() {
+    assert_eq!(Rig::new(vec![]).unwrap_err(), MergeError::NoCameras);
+    let mut cameras = Rig::scar_e().cameras;
+    cameras[4].name = "cam1".into();
+    let err = Rig::new(cameras).unwrap_err();
+    assert_eq!(
+        err,
+        MergeError::DuplicateCameraName {
+            name: "cam1".into()
+        }
+    );
+    let mut cameras = Rig::scar_e().cameras;
+    cameras[2].camera.intrinsics.fu = -1.0;
+    let err = Rig::new(cameras).unwrap_err().to_string();
+    assert!(err.contains("cam2") && err.contains("fu"), "{err}");
+    assert!(Rig::ring(Camera::d435i(), 0, 0.5, 0.2).is_err());
+    assert!(Rig::ring(Camera::d435i(), 3, f64::NAN, 0.2)
+        .unwrap_err()
+        .to_string()
+        .contains("pitch_down_rad"));
+    assert!(Rig::ring(Camera::d435i(), 3, 0.5, -0.2)
+        .unwrap_err()
+        .to_string()
+        .contains("radius_m"));
+    let ring = Rig::ring(Camera::d435i(), 6, SCAR_E_PITCH_DOWN_RAD, SCAR_E_RADIUS_M).unwrap();
+    assert_eq!(ring, Rig::scar_e());
+    assert_eq!(
+        ring.names().collect::<Vec<_>>(),
+        ["cam0", "cam1", "cam2", "cam3", "cam4", "cam5"]
+    );
+}
+
+#[test]
+fn outward_pose_equals_its_euler_form() {
+    for (yaw, pitch) in [(0.0, 0.0), (1.0, 0.5), (-2.5, -0.3), (PI, FRAC_PI_2 - 0.01)] {
+        let pose = outward_camera_pose(yaw, pitch, DVec3::new(0.1, 0.2, 0.3));
+        let base = Pose::from_euler(-FRAC_PI_2, 0.0, -FRAC_PI_2, DVec3::ZERO);
+        let euler = Pose::from_euler(0.0, pitch, yaw, DVec3::new(0.1, 0.2, 0.3)).compose(&base);
+        for p in [DVec3::X, DVec3::Y, DVec3::Z, DVec3::new(0.3, -0.2, 1.1)] {
+            assert!(close(
+                pose.transform_point(p),
+                euler.transform_point(p),
+                1e-12
+            ));
+        }
+        assert!((pose.rotation_matrix().determinant() - 1.0).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn merge_with_a_custom_camera() {
+    let intrinsics = Intrinsics::new(2, 1, 1.0, 1.0, 1.0, 0.5).unwrap();
+    let camera = Camera::new(
+        intrinsics,
+        DepthEncoding::Scale(0.01),
+        RangeLimits::new(0.0, 10.0).unwrap(),
+    )
+    .unwrap();
+    let pose = Pose::from_euler(0.0, 0.0, FRAC_PI_2, DVec3::new(1.0, 0.0, 0.0));
+    let rig = Rig::new(vec![MountedCamera {
+        name: "only".into(),
+        camera,
+        pose,
+    }])
+    .unwrap();
+    let image = DepthImage::new(2, 1, vec![100, 200]).unwrap();
+    let cloud = merge(&rig, &[image]).unwrap();
+    // Optical (−0.5, 0, 1) and (1, 0, 2), rotated 90° about z, shifted by +x.
+    assert!(close(cloud[0], DVec3::new(1.0, -0.5, 1.0), 1e-12));
+    assert!(close(cloud[1], DVec3::new(1.0, 1.0, 2.0), 1e-12));
+}
+
+#[test]
+fn retain_finite_removes_only_non_finite() {
+    let mut cloud = vec![
+        DVec3::new(1.0, 2.0, 3.0),
+        DVec3::new(f64::NAN, 0.0, 0.0),
+        DVec3::new(0.0, f64::INFINITY, 0.0),
+        DVec3::new(-1.0, 0.0, 0.0),
+        DVec3::new(0.0, 0.0, f64::NEG_INFINITY),
+    ];
+    assert_eq!(retain_finite(&mut cloud), 3);
+    assert_eq!(
+        cloud,
+        vec![DVec3::new(1.0, 2.0, 3.0), DVec3::new(-1.0, 0.0, 0.0)]
+    );
+    assert_eq!(retain_finite(&mut cloud), 0);
+}
+
+#[test]
+fn voxel_downsample_rejects_bad_input() {
+    let cloud = [DVec3::ZERO, DVec3::ONE];
+    for leaf in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let err = voxel_downsample(&cloud, leaf).unwrap_err();
+        assert!(err.to_string().contains("leaf"), "{err}");
+    }
+    let err = voxel_downsample(&[DVec3::ZERO, DVec3::new(0.0, f64::NAN, 0.0)], 0.1).unwrap_err();
+    assert!(matches!(err, MergeError::NonFinitePoint { index: 1, .. }));
+    let err = voxel_downsample(&[DVec3::ZERO, DVec3::splat(1e6)], 1e-3).unwrap_err();
+    assert!(matches!(err, MergeError::GridTooLarge { .. }), "{err}");
+    let err = voxel_downsample(&[DVec3::ZERO, DVec3::new(1e300, 0.0, 0.0)], 1e-3).unwrap_err();
+    assert!(matches!(err, MergeError::GridTooLarge { .. }), "{err}");
+    // 2^21 leaves per axis = 2^63 in total: still allowed.
+    let edge = (2f64.powi(21) - 1.0) * 0.5;
+    assert_eq!(
+        voxel_downsample(&[DVec3::ZERO, DVec3::splat(edge)], 0.5)
+            .unwrap()
+            .len(),
+        2
+    );
+    assert!(voxel_downsample(&[], 0.1).unwrap().is_empty());
+}
+
+#[test]
+fn voxel_downsample_small_example() {
+    let cloud = [
+        DVec3::new(0.05, 0.0, 0.0),
+        DVec3::new(0.0, 0.0, 0.0),
+        DVec3::new(0.0, 0.35, 0.0),
+        DVec3::new(0.31, 0.0, 0.0),
+        DVec3::new(0.39, 0.01, 0.0),
+        DVec3::new(0.0, 0.0, 0.1),
+    ];
+    let out = voxel_downsample(&cloud, 0.1).unwrap();
+    // Leaves (x, y, z): (0,0,0) ×2, (3,0,0) ×2, (0,3,0), (0,0,1); sorted z, then y, then x.
+    let expected = [
+        DVec3::new(0.025, 0.0, 0.0),
+        DVec3::new(0.35, 0.005, 0.0),
+        DVec3::new(0.0, 0.35, 0.0),
+        DVec3::new(0.0, 0.0, 0.1),
+    ];
+    assert_eq!(out.len(), expected.len());
+    for (got, want) in out.iter().zip(&expected) {
+        assert!(close(*got, *want, 1e-15), "{got} vs {want}");
+    }
+    // Single-point leaves are returned bit-exactly.
+    assert_eq!(out[2], cloud[2]);
+    assert_eq!(out[3], cloud[5]);
+}
+
+#[test]
+fn voxel_downsample_large_leaf_population_and_thread_independence() {
+    // 5000 distinct points in one leaf: the integer sums exceed u64.
+    let crowd: Vec<DVec3> = (0..5000)
+        .map(|i| DVec3::new(0.9 + f64::from(i) * 1e-5, 0.95, 0.99))
+        .collect();
+    let mut cloud = crowd.clone();
+    cloud.push(DVec3::ZERO);
+    let out = voxel_downsample(&cloud, 1.0).unwrap();
+    assert_eq!(out.len(), 1);
+    let mean = (crowd.iter().copied().sum::<DVec3>() + DVec3::ZERO) / 5001.0;
+    assert!(close(out[0], mean, 1e-12), "{} vs {mean}", out[0]);
+
+    // A bigger cloud, every code path of the bucket pass, same bits on one thread and on many.
+    let cloud: Vec<DVec3> = (0..50_000u32)
+        .map(|i| {
+            let (x, y) = (f64::from(i % 250) * 0.004, f64::from(i / 250) * 0.005);
+            DVec3::new(x, y, 0.1 * (7.0 * x).sin() * (5.0 * y).cos())
+        })
+        .collect();
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let three_threads = rayon::ThreadPoolBuilder::new()
+        .num_threads(3)
+        .build()
+        .unwrap();
+    for leaf in [1e-6, 0.003, 0.01, 0.2, 2.0] {
+        let serial = one_thread.install(|| voxel_downsample(&cloud, leaf).unwrap());
+        let parallel = three_threads.install(|| voxel_downsample(&cloud, leaf).unwrap());
+        assert_eq!(bits(&serial), bits(&parallel), "leaf {leaf}");
+        let reference = reference_downsample(&cloud, leaf);
+        assert_eq!(serial.len(), reference.len(), "leaf {leaf}");
+        for (got, want) in serial.iter().zip(&reference) {
+            assert!(close(*got, *want, 1e-12), "leaf {leaf}: {got} vs {want}");
+        }
+    }
+}
+
+/// Reference: group by leaf with a BTreeMap keyed (iz, iy, ix), centroid by f64 mean.
+fn reference_downsample(points: &[DVec3], leaf: f64) -> Vec<DVec3> {
+    let Some(first) = points.first() else {
+        return vec![];
+    };
+    let min = points.iter().fold(*first, |m, p| m.min(*p));
+    let mut groups: BTreeMap<(u64, u64, u64), Vec<DVec3>> = BTreeMap::new();
+    for p in points {
+        let c = ((*p - min) / leaf).floor();
+        groups
+            .entry((c.z as u64, c.y as u64, c.x as u64))
+            .or_default()
+            .push(*p);
+    }
+    groups
+        .values()
+        .map(|g| g.iter().copied().sum::<DVec3>() / g.len() as f64)
+        .collect()
+}
+
+fn arb_cloud() -> impl Strategy<Value = (Vec<DVec3>, f64)> {
+    let coordinate = prop_oneof![
+        // Continuous values.
+        -2.0f64..2.0,
+        // Values on a coarse lattice, so that many points share leaves and sit on leaf borders.
+        (-20i32..20).prop_map(|i| f64::from(i) * 0.05),
+        // Lattice plus jitter: distinct points sharing even the tiniest leaves.
+        (-20i32..20, 0.0f64..3e-5).prop_map(|(i, d)| f64::from(i) * 0.05 + d),
+    ];
+    let point = (coordinate.clone(), coordinate.clone(), coordinate)
+        .prop_map(|(x, y, z)| DVec3::new(x, y, z));
+    (
+        proptest::collection::vec(point, 0..300),
+        prop_oneof![
+            Just(0.05),
+            Just(0.1),
+            0.02f64..1.0,
+            Just(1e-4),
+            5.0f64..50.0
+        ],
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(128))]
+
+    #[test]
+    fn voxel_filter_matches_reference((cloud, leaf) in arb_cloud()) {
+        let out = voxel_downsample(&cloud, leaf).unwrap();
+        let reference = reference_downsample(&cloud, leaf);
+        prop_assert!(out.len() <= cloud.len());
+        prop_assert_eq!(out.len(), reference.len());
+        for (got, want) in out.iter().zip(&reference) {
+            prop_assert!(close(*got, *want, 1e-12), "{} vs {}", got, want);
+        }
+    }
+
+    #[test]
+    fn voxel_filter_is_order_and_duplicate_invariant((cloud, leaf) in arb_cloud(), seed in any::<u64>()) {
+        let out = voxel_downsample(&cloud, leaf).unwrap();
+        // Deterministic Fisher–Yates shuffle from the seed.
+        let mut shuffled = cloud.clone();
+        let mut state = seed | 1;
+        for i in (1..shuffled.len()).rev() {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            shuffled.swap(i, (state % (i as u64 + 1)) as usize);
+        }
+        prop_assert_eq!(bits(&voxel_downsample(&shuffled, leaf).unwrap()), bits(&out));
+        let mut doubled = cloud.clone();
+        doubled.extend_from_slice(&shuffled);
+        prop_assert_eq!(bits(&voxel_downsample(&doubled, leaf).unwrap()), bits(&out));
+        let mut tripled = doubled.clone();
+        tripled.extend_from_slice(&cloud);
+        prop_assert_eq!(bits(&voxel_downsample(&tripled, leaf).unwrap()), bits(&out));
+    }
+
+    #[test]
+    fn voxel_filter_keeps_one_point_per_leaf_inside_it((cloud, leaf) in arb_cloud()) {
+        let out = voxel_downsample(&cloud, leaf).unwrap();
+        let Some(first) = cloud.first() else { return Ok(()) };
+        let min = cloud.iter().fold(*first, |m, p| m.min(*p));
+        let leaf_of = |p: DVec3| {
+            let c = ((p - min) / leaf).floor();
+            (c.z as u64, c.y as u64, c.x as u64)
+        };
+        let occupied: Vec<_> = cloud.iter().map(|p| leaf_of(*p)).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+        prop_assert_eq!(occupied.len(), out.len());
+        // Each centroid lies in (or, within rounding, on the border of) its own leaf, in key order.
+        for (p, cell) in out.iter().zip(&occupied) {
+            let corner = min + DVec3::new(cell.2 as f64, cell.1 as f64, cell.0 as f64) * leaf;
+            let inside = (*p - corner) / leaf;
+            prop_assert!(inside.min_element() >= -1e-9 && inside.max_element() <= 1.0 + 1e-9, "{} in {:?}", p, cell);
+        }
+    }
+}

@@ -1,0 +1,461 @@
+//! The detector's configuration: every parameter of SPEC.md, serde + TOML, and the thesis presets
+//! of Tab. 2-1.
+
+use serde::{Deserialize, Serialize};
+
+use crate::PipelineError;
+
+/// Every parameter of the detector. Serialises to/from TOML; unknown keys are rejected so a
+/// typo in a hand-written config is an error, not a silently ignored line.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// Name of the preset this config was derived from (informational).
+    pub preset: String,
+    /// The gripper and its mask.
+    pub gripper: GripperConfig,
+    /// Voxel size, cell budget.
+    pub grid: GridConfig,
+    /// Matching and map parameters.
+    pub matching: MatchingConfig,
+    /// Point-cloud preprocessing.
+    pub preprocess: PreprocessConfig,
+    /// Orientation of the terrain frame.
+    pub orientation: OrientationConfig,
+    /// Convex peaks and targets.
+    pub curvature: CurvatureConfig,
+}
+
+/// Gripper selection: a preset name or explicit parameters (mm, deg).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GripperConfig {
+    /// `scar-e`, `hubrobo` or `limbero`; ignored when `params` is given.
+    pub preset: String,
+    /// Explicit gripper geometry, overriding `preset`.
+    pub params: Option<GripperParamsConfig>,
+    /// Mask model: `thesis` (default) or `cylindrical`.
+    pub model: MaskModelName,
+    /// Cylindrical model only: leave cells outside R_u,o out of SSV and GSV (thesis Sec. 5.1.2).
+    pub exclude_outside: bool,
+}
+
+/// Mask model names as written in configs and on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum MaskModelName {
+    /// SPEC stage 6 `thesis` model (Listing A.5).
+    #[default]
+    Thesis,
+    /// The cylindrical model of thesis Sec. 5.1.1.
+    Cylindrical,
+}
+
+/// Gripper geometry in millimetres and degrees (thesis Tab. 3-2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GripperParamsConfig {
+    /// Ø_P, palm diameter [mm].
+    pub palm_diameter: f64,
+    /// Ø_FJ, finger joint diameter [mm].
+    pub finger_joint_diameter: f64,
+    /// L_F, finger length [mm].
+    pub finger_length: f64,
+    /// L_S, spine length [mm].
+    pub spine_length: f64,
+    /// D_S [mm].
+    pub spine_depth: f64,
+    /// θ_o, opening angle [deg].
+    pub opening_angle_deg: f64,
+    /// θ_c, closing angle [deg].
+    pub closing_angle_deg: f64,
+    /// R_os [mm].
+    pub opening_spine_radius: f64,
+    /// D_os [mm].
+    pub opening_spine_depth: f64,
+    /// H_c, grasp height [mm].
+    pub grasp_height: f64,
+}
+
+/// Voxel grid parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GridConfig {
+    /// Voxel edge length [m] (SPEC stage 5, default 0.01).
+    pub voxel_size: f64,
+    /// Largest grid accepted, in cells; larger grids are refused before allocation.
+    pub cell_budget: u64,
+}
+
+/// Voxel matching and map parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MatchingConfig {
+    /// Threshold of solid voxels for the penalty (SPEC stage 7).
+    pub tsv: i64,
+    /// Void layers above the pivot (H_add, `extra_sheet`).
+    pub h_add: i64,
+    /// G_P at or above which a voxel is graspable (0.8; 0.9 for scenario 3).
+    pub graspability_threshold: f64,
+    /// Terrain-frame z below which voxels are ground (Tab. 2-1 "zero-plane threshold") [m].
+    pub ground_threshold: f64,
+}
+
+/// Point-cloud preprocessing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PreprocessConfig {
+    /// Voxel-grid centroid downsampling at leaf = voxel size (SPEC stage 2).
+    pub downsample: bool,
+    /// Delaunay interpolation of occluded areas (SPEC stage 4).
+    pub interpolate: bool,
+    /// Override of the Eq. 3-5 grid spacing [m].
+    pub interp_spacing: Option<f64>,
+    /// Triangles with a longer edge are not used for interpolation [m].
+    pub interp_max_edge: Option<f64>,
+}
+
+/// How z_T of the terrain frame is oriented (SPEC stage 3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OrientationConfig {
+    /// `auto` (viewpoint rule, up hint when ill-conditioned), `viewpoint` or `up`.
+    pub mode: OrientationModeName,
+    /// Viewpoint in the input frame (sensor or robot); default the origin.
+    pub viewpoint: [f64; 3],
+    /// Up hint in the input frame; default +z.
+    pub up: [f64; 3],
+}
+
+/// Orientation rule names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum OrientationModeName {
+    /// Eq. 2-16 viewpoint rule, the up hint when it is ill-conditioned.
+    #[default]
+    Auto,
+    /// Always the viewpoint rule.
+    Viewpoint,
+    /// Always the up hint.
+    Up,
+}
+
+/// Which points feed the targets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Criterion {
+    /// Graspable pivots near a convex peak (SPEC stage 9).
+    #[default]
+    Combined,
+    /// Graspable pivots alone.
+    Graspability,
+}
+
+/// Convex peaks, combined criterion and targets (SPEC stages 8–9).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CurvatureConfig {
+    /// Run the curvature stage and produce targets.
+    pub enabled: bool,
+    /// Neighbourhood radius [m] (0.09 for SCAR-E, 0.03 for HubRobo).
+    pub radius: f64,
+    /// Fewer neighbours than this leaves a point unclassified.
+    pub min_neighbors: usize,
+    /// Gaussian curvature floor for a peak [1/m²].
+    pub k_min: f64,
+    /// Distance from a graspable pivot to a peak [m]; default 1.5 · voxel size.
+    pub peak_distance: Option<f64>,
+    /// Clustering tolerance [m]; default the palm diameter.
+    pub cluster_tolerance: Option<f64>,
+    /// Which points feed the targets.
+    pub criterion: Criterion,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        preset("scenario4-prescan").unwrap_or_else(|_| Config::base("scenario4-prescan"))
+    }
+}
+
+impl Default for GripperConfig {
+    fn default() -> Self {
+        Self {
+            preset: "scar-e".into(),
+            params: None,
+            model: MaskModelName::Thesis,
+            exclude_outside: false,
+        }
+    }
+}
+
+impl Default for GridConfig {
+    fn default() -> Self {
+        Self {
+            voxel_size: 0.01,
+            cell_budget: gtd_voxel::DEFAULT_CELL_BUDGET,
+        }
+    }
+}
+
+impl Default for MatchingConfig {
+    fn default() -> Self {
+        Self {
+            tsv: 120,
+            h_add: 1,
+            graspability_threshold: 0.8,
+            ground_threshold: -0.05,
+        }
+    }
+}
+
+impl Default for PreprocessConfig {
+    fn default() -> Self {
+        Self {
+            downsample: true,
+            interpolate: false,
+            interp_spacing: None,
+            interp_max_edge: None,
+        }
+    }
+}
+
+impl Default for OrientationConfig {
+    fn default() -> Self {
+        Self {
+            mode: OrientationModeName::Auto,
+            viewpoint: [0.0; 3],
+            up: [0.0, 0.0, 1.0],
+        }
+    }
+}
+
+impl Default for CurvatureConfig {
+    fn default() -> Self {
+        let c = gtd_convex::CurvatureParams::default();
+        Self {
+            enabled: true,
+            radius: 0.09,
+            min_neighbors: c.min_neighbors,
+            k_min: c.k_min,
+            peak_distance: None,
+            cluster_tolerance: None,
+            criterion: Criterion::Combined,
+        }
+    }
+}
+
+/// The presets of thesis Tab. 2-1, all with the SCAR-E gripper.
+pub const PRESET_NAMES: [&str; 6] = [
+    "scenario1",
+    "scenario2",
+    "scenario3-prescan",
+    "scenario3-realtime",
+    "scenario4-prescan",
+    "scenario4-realtime",
+];
+
+/// One-line description of each preset, for `gtd presets`.
+pub fn preset_description(name: &str) -> &'static str {
+    match name {
+        "scenario1" => "primitive shapes (Sec. 4.2.1): 5 mm voxels, H_add 5, interpolation",
+        "scenario2" => "slopes and bumps (Sec. 4.2.2): interpolation, ground below -0.07 m",
+        "scenario3-prescan" => "bouldering wall, pre-scanned map: threshold 0.9",
+        "scenario3-realtime" => "bouldering wall, real-time: interpolation, threshold 0.9",
+        "scenario4-prescan" => "artificial rocks, pre-scanned map (the default)",
+        "scenario4-realtime" => "artificial rocks, real-time: interpolation",
+        _ => "",
+    }
+}
+
+impl Config {
+    fn base(name: &str) -> Self {
+        Self {
+            preset: name.into(),
+            gripper: GripperConfig::default(),
+            grid: GridConfig::default(),
+            matching: MatchingConfig::default(),
+            preprocess: PreprocessConfig::default(),
+            orientation: OrientationConfig::default(),
+            curvature: CurvatureConfig::default(),
+        }
+    }
+
+    /// Parses a TOML config; missing keys take the defaults of the default preset.
+    ///
+    /// # Errors
+    /// [`PipelineError::Config`] naming the offending key.
+    pub fn from_toml(text: &str) -> Result<Self, PipelineError> {
+        let config: Config = toml::from_str(text)
+            .map_err(|e| PipelineError::Config(e.to_string().trim().to_string()))?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// The config as a complete TOML document.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// Checks every parameter; the error names the parameter as it is spelt in the TOML file.
+    ///
+    /// # Errors
+    /// [`PipelineError::Parameter`] naming the first invalid parameter.
+    pub fn validate(&self) -> Result<(), PipelineError> {
+        let bad = |name: &str, why: String| {
+            Err(PipelineError::Parameter {
+                name: name.into(),
+                why,
+            })
+        };
+        let cs = self.grid.voxel_size;
+        if !(cs.is_finite() && cs > 0.0) {
+            return bad(
+                "grid.voxel_size",
+                format!("must be a positive length in metres, got {cs}"),
+            );
+        }
+        if self.grid.cell_budget == 0 {
+            return bad("grid.cell_budget", "must be at least 1".into());
+        }
+        if self.matching.tsv < 0 || self.matching.tsv > u32::MAX as i64 {
+            return bad(
+                "matching.tsv",
+                format!(
+                    "must be a non-negative voxel count, got {}",
+                    self.matching.tsv
+                ),
+            );
+        }
+        if self.matching.h_add < 0 || self.matching.h_add > 4096 {
+            return bad(
+                "matching.h_add",
+                format!("must be in 0..=4096 layers, got {}", self.matching.h_add),
+            );
+        }
+        let t = self.matching.graspability_threshold;
+        if !(t.is_finite() && (0.0..=1.0).contains(&t)) {
+            return bad(
+                "matching.graspability_threshold",
+                format!("must be in [0, 1], got {t}"),
+            );
+        }
+        if !self.matching.ground_threshold.is_finite() {
+            return bad("matching.ground_threshold", "must be finite".into());
+        }
+        for (name, v) in [
+            ("preprocess.interp_spacing", self.preprocess.interp_spacing),
+            (
+                "preprocess.interp_max_edge",
+                self.preprocess.interp_max_edge,
+            ),
+            ("curvature.peak_distance", self.curvature.peak_distance),
+            (
+                "curvature.cluster_tolerance",
+                self.curvature.cluster_tolerance,
+            ),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return bad(
+                        name,
+                        format!("must be a positive length in metres, got {v}"),
+                    );
+                }
+            }
+        }
+        let r = self.curvature.radius;
+        if !(r.is_finite() && r > 0.0) {
+            return bad(
+                "curvature.radius",
+                format!("must be a positive length in metres, got {r}"),
+            );
+        }
+        if !self.curvature.k_min.is_finite() {
+            return bad("curvature.k_min", "must be finite".into());
+        }
+        for (name, v) in [
+            ("orientation.viewpoint", self.orientation.viewpoint),
+            ("orientation.up", self.orientation.up),
+        ] {
+            if v.iter().any(|c| !c.is_finite()) {
+                return bad(name, "must be three finite numbers".into());
+            }
+        }
+        let up = self.orientation.up;
+        if up.iter().map(|c| c * c).sum::<f64>() < 1e-24 {
+            return bad("orientation.up", "must not be the zero vector".into());
+        }
+        self.gripper_params()?;
+        Ok(())
+    }
+
+    /// The gripper geometry this config selects, validated.
+    ///
+    /// # Errors
+    /// [`PipelineError::Parameter`] for an unknown preset or invalid geometry.
+    pub fn gripper_params(&self) -> Result<gtd_mask::GripperParams, PipelineError> {
+        let params = match &self.gripper.params {
+            Some(p) => gtd_mask::GripperParams {
+                palm_diameter: p.palm_diameter,
+                finger_joint_diameter: p.finger_joint_diameter,
+                finger_length: p.finger_length,
+                spine_length: p.spine_length,
+                spine_depth: p.spine_depth,
+                opening_angle_deg: p.opening_angle_deg,
+                closing_angle_deg: p.closing_angle_deg,
+                opening_spine_radius: p.opening_spine_radius,
+                opening_spine_depth: p.opening_spine_depth,
+                grasp_height: p.grasp_height,
+            },
+            None => gtd_mask::GripperParams::preset(&self.gripper.preset).map_err(|e| {
+                PipelineError::Parameter {
+                    name: "gripper.preset".into(),
+                    why: e.to_string(),
+                }
+            })?,
+        };
+        params.validate().map_err(|e| PipelineError::Parameter {
+            name: "gripper.params".into(),
+            why: e.to_string(),
+        })?;
+        Ok(params)
+    }
+}
+
+/// The thesis parameter set `name` (Tab. 2-1), SCAR-E gripper.
+///
+/// # Errors
+/// [`PipelineError::Parameter`] naming the valid presets.
+///
+/// ```
+/// let c = gtd_pipeline::preset("scenario1").unwrap();
+/// assert_eq!(c.grid.voxel_size, 0.005);
+/// assert_eq!(c.matching.h_add, 5);
+/// ```
+pub fn preset(name: &str) -> Result<Config, PipelineError> {
+    let mut c = Config::base(name);
+    let (interpolate, ground, voxel, h_add, threshold) = match name {
+        // Tab. 2-1 says 0.00; the text of Sec. 4.2.1 says 0.01. The table is the parameter set.
+        "scenario1" => (true, 0.00, 0.005, 5, 0.8),
+        "scenario2" => (true, -0.07, 0.01, 1, 0.8),
+        "scenario3-prescan" => (false, 0.02, 0.01, 1, 0.9),
+        "scenario3-realtime" => (true, 0.02, 0.01, 1, 0.9),
+        "scenario4-prescan" => (false, -0.05, 0.01, 1, 0.8),
+        "scenario4-realtime" => (true, -0.05, 0.01, 1, 0.8),
+        _ => {
+            return Err(PipelineError::Parameter {
+                name: "preset".into(),
+                why: format!(
+                    "unknown preset `{name}`; valid presets: {}",
+                    PRESET_NAMES.join(", ")
+                ),
+            })
+        }
+    };
+    c.preprocess.interpolate = interpolate;
+    c.matching.ground_threshold = ground;
+    c.grid.voxel_size = voxel;
+    c.matching.h_add = h_add;
+    c.matching.graspability_threshold = threshold;
+    Ok(c)
+}

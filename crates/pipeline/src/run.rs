@@ -1,0 +1,354 @@
+//! Running the stages in order and keeping what each produced.
+
+use std::time::Instant;
+
+use glam::DVec3;
+use gtd_convex::{CurvatureParams, PointCurvature, SurfaceClass};
+use gtd_mask::{GripperMask, MaskModel};
+use gtd_matcher::{MatchParams, PivotScore};
+use gtd_plane::{FrameDiagnostics, OrientationMode, OrientationPolicy, TerrainFrame};
+use gtd_voxel::VoxelGrid;
+
+use crate::config::{Config, Criterion, MaskModelName, OrientationModeName};
+use crate::{stage_error, PipelineError};
+
+/// Wall time of one stage.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageTime {
+    /// Stage name as it appears in reports (`downsample`, `matching`, …).
+    pub stage: &'static str,
+    /// Milliseconds.
+    pub ms: f64,
+}
+
+/// A graspable target in both frames (SPEC stage 9).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TargetReport {
+    /// 1 = best.
+    pub rank: usize,
+    /// G_P of the best voxel.
+    pub score: f64,
+    /// Number of combined points in the cluster.
+    pub members: usize,
+    /// Cluster centroid, terrain frame.
+    pub centroid_terrain: DVec3,
+    /// Best voxel centre, terrain frame.
+    pub best_terrain: DVec3,
+    /// Cluster centroid, input frame.
+    pub centroid_input: DVec3,
+    /// Best voxel centre, input frame.
+    pub best_input: DVec3,
+    /// Index into [`Detection::scores`] of the best voxel.
+    pub best_pivot: usize,
+}
+
+/// Everything one run produced.
+#[derive(Debug, Clone)]
+pub struct Detection {
+    /// Points handed to the run.
+    pub input_points: usize,
+    /// Non-finite points removed.
+    pub dropped_non_finite: usize,
+    /// Points after downsampling (equal to the finite count when downsampling is off).
+    pub downsampled_points: usize,
+    /// The terrain frame Σ_T and how it was decided.
+    pub frame: TerrainFrame,
+    /// Which orientation rule decided z_T, plane fit quality.
+    pub frame_diagnostics: FrameDiagnostics,
+    /// The downsampled cloud in the terrain frame.
+    pub terrain_cloud: Vec<DVec3>,
+    /// The cloud that was voxelized (interpolated, or `terrain_cloud`), terrain frame.
+    pub surface_cloud: Vec<DVec3>,
+    /// Interpolation grid spacing, when interpolation ran.
+    pub interp_spacing: Option<f64>,
+    /// The occupancy grid, terrain frame.
+    pub grid: VoxelGrid,
+    /// One score per pivot, in pivot order.
+    pub scores: Vec<PivotScore>,
+    /// Per pivot: terrain-frame z of the voxel centre below the ground threshold.
+    pub ground: Vec<bool>,
+    /// Per point of `surface_cloud`, when the curvature stage ran.
+    pub curvature: Option<Vec<PointCurvature>>,
+    /// Pivot indices that passed the combined criterion (SPEC stage 9).
+    pub combined: Vec<usize>,
+    /// Ranked targets, best first.
+    pub targets: Vec<TargetReport>,
+    /// Wall time per stage, in order.
+    pub timings: Vec<StageTime>,
+}
+
+impl Detection {
+    /// Voxel centre of pivot `i` in the terrain frame.
+    pub fn pivot_terrain(&self, i: usize) -> Option<DVec3> {
+        self.scores.get(i).map(|s| self.grid.centre(s.index))
+    }
+    /// Number of convex peaks found.
+    pub fn peak_count(&self) -> usize {
+        self.curvature.as_ref().map_or(0, |c| {
+            c.iter()
+                .filter(|p| p.class == SurfaceClass::ConvexPeak)
+                .count()
+        })
+    }
+    /// Total of the stage times, milliseconds.
+    pub fn total_ms(&self) -> f64 {
+        self.timings.iter().map(|t| t.ms).sum()
+    }
+}
+
+/// The detector: a validated config and the gripper mask built from it.
+#[derive(Debug, Clone)]
+pub struct Pipeline {
+    config: Config,
+    mask: GripperMask,
+}
+
+struct Clock {
+    timings: Vec<StageTime>,
+    last: Instant,
+}
+
+impl Clock {
+    fn new() -> Self {
+        Self {
+            timings: Vec::new(),
+            last: Instant::now(),
+        }
+    }
+    fn lap(&mut self, stage: &'static str) {
+        let now = Instant::now();
+        self.timings.push(StageTime {
+            stage,
+            ms: (now - self.last).as_secs_f64() * 1e3,
+        });
+        self.last = now;
+    }
+}
+
+impl Pipeline {
+    /// Validates `config` and builds the gripper mask it describes.
+    ///
+    /// # Errors
+    /// [`PipelineError::Parameter`] for any invalid parameter.
+    pub fn new(config: Config) -> Result<Self, PipelineError> {
+        config.validate()?;
+        let params = config.gripper_params()?;
+        let model = match config.gripper.model {
+            MaskModelName::Thesis => MaskModel::Thesis,
+            MaskModelName::Cylindrical => MaskModel::Cylindrical {
+                exclude_outside: config.gripper.exclude_outside,
+            },
+        };
+        let h_add = usize::try_from(config.matching.h_add).unwrap_or(0);
+        let mask =
+            GripperMask::generate(&params, config.grid.voxel_size, model, h_add).map_err(|e| {
+                PipelineError::Parameter {
+                    name: "gripper".into(),
+                    why: e.to_string(),
+                }
+            })?;
+        Ok(Self { config, mask })
+    }
+
+    /// A pipeline with a mask given directly (e.g. loaded from a voxel list); its `h_add` is
+    /// replaced by the config's.
+    ///
+    /// # Errors
+    /// [`PipelineError::Parameter`] for any invalid parameter.
+    pub fn with_mask(config: Config, mask: GripperMask) -> Result<Self, PipelineError> {
+        config.validate()?;
+        let h_add = usize::try_from(config.matching.h_add).unwrap_or(0);
+        Ok(Self {
+            mask: mask.with_h_add(h_add),
+            config,
+        })
+    }
+
+    /// The effective configuration.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    /// The gripper mask matched against the terrain.
+    pub fn mask(&self) -> &GripperMask {
+        &self.mask
+    }
+
+    /// Runs the real-time case: merges the rig's depth images into one robot-frame cloud
+    /// (SPEC stages 1–2), then [`Pipeline::run`]. The merge time is reported as stage `merge`.
+    ///
+    /// # Errors
+    /// Any stage's error.
+    pub fn run_depth(
+        &self,
+        rig: &gtd_merge::Rig,
+        images: &[gtd_camera::DepthImage],
+    ) -> Result<Detection, PipelineError> {
+        let start = Instant::now();
+        let cloud = gtd_merge::merge(rig, images).map_err(|e| stage_error("merge")(&e))?;
+        let merge_ms = start.elapsed().as_secs_f64() * 1e3;
+        let mut detection = self.run(&cloud)?;
+        detection.timings.insert(
+            0,
+            StageTime {
+                stage: "merge",
+                ms: merge_ms,
+            },
+        );
+        Ok(detection)
+    }
+
+    /// Runs every stage on a cloud in the input frame.
+    ///
+    /// # Errors
+    /// [`PipelineError::Stage`] naming the stage that refused the input (too few points, grid
+    /// over budget, …).
+    pub fn run(&self, cloud: &[DVec3]) -> Result<Detection, PipelineError> {
+        let c = &self.config;
+        let cs = c.grid.voxel_size;
+        let mut clock = Clock::new();
+
+        let mut points = cloud.to_vec();
+        let dropped_non_finite = gtd_merge::retain_finite(&mut points);
+        if points.is_empty() {
+            return Err(PipelineError::Stage {
+                stage: "input",
+                message: format!("no finite points (of {} given)", cloud.len()),
+            });
+        }
+        clock.lap("filter");
+
+        if c.preprocess.downsample {
+            points = gtd_merge::voxel_downsample(&points, cs)
+                .map_err(|e| stage_error("downsample")(&e))?;
+        }
+        let downsampled_points = points.len();
+        clock.lap("downsample");
+
+        let policy = OrientationPolicy {
+            mode: match c.orientation.mode {
+                OrientationModeName::Auto => OrientationMode::Auto,
+                OrientationModeName::Viewpoint => OrientationMode::Viewpoint,
+                OrientationModeName::Up => OrientationMode::UpHint,
+            },
+            viewpoint: DVec3::from_array(c.orientation.viewpoint),
+            up: DVec3::from_array(c.orientation.up),
+        };
+        let (frame, frame_diagnostics) =
+            gtd_plane::terrain_frame(&points, &policy).map_err(|e| stage_error("plane fit")(&e))?;
+        let terrain_cloud = frame.to_terrain_all(&points);
+        clock.lap("plane");
+
+        let (surface_cloud, interp_spacing) = if c.preprocess.interpolate {
+            let options = gtd_interp::InterpOptions {
+                spacing: c.preprocess.interp_spacing,
+                max_edge: c.preprocess.interp_max_edge,
+                ..gtd_interp::InterpOptions::default()
+            };
+            let interp = gtd_interp::interpolate(&terrain_cloud, &options)
+                .map_err(|e| stage_error("interpolation")(&e))?;
+            (interp.points, Some(interp.spacing))
+        } else {
+            (terrain_cloud.clone(), None)
+        };
+        clock.lap("interpolate");
+
+        let grid = VoxelGrid::from_points(&surface_cloud, cs, c.grid.cell_budget)
+            .map_err(|e| stage_error("voxel grid")(&e))?;
+        clock.lap("voxelize");
+
+        let tsv = u32::try_from(c.matching.tsv).unwrap_or(u32::MAX);
+        let scores = gtd_matcher::match_grid(&grid, &self.mask, &MatchParams { tsv })
+            .map_err(|e| stage_error("matching")(&e))?;
+        clock.lap("matching");
+
+        let ground: Vec<bool> = scores
+            .iter()
+            .map(|s| grid.centre(s.index).z < c.matching.ground_threshold)
+            .collect();
+
+        let mut detection = Detection {
+            input_points: cloud.len(),
+            dropped_non_finite,
+            downsampled_points,
+            frame,
+            frame_diagnostics,
+            terrain_cloud,
+            surface_cloud,
+            interp_spacing,
+            grid,
+            scores,
+            ground,
+            curvature: None,
+            combined: Vec::new(),
+            targets: Vec::new(),
+            timings: Vec::new(),
+        };
+        clock.lap("ground");
+
+        if c.curvature.enabled {
+            self.targets(&mut detection, &mut clock)?;
+        }
+        detection.timings = clock.timings;
+        Ok(detection)
+    }
+
+    fn targets(&self, d: &mut Detection, clock: &mut Clock) -> Result<(), PipelineError> {
+        let c = &self.config;
+        let cs = c.grid.voxel_size;
+        let params = CurvatureParams {
+            radius: c.curvature.radius,
+            min_neighbors: c.curvature.min_neighbors,
+            k_min: c.curvature.k_min,
+        };
+        let curvature = gtd_convex::compute_curvature(&d.surface_cloud, &params)
+            .map_err(|e| stage_error("curvature")(&e))?;
+        clock.lap("curvature");
+
+        let pivots: Vec<DVec3> = d.scores.iter().map(|s| d.grid.centre(s.index)).collect();
+        let gp: Vec<f64> = d.scores.iter().map(|s| s.graspability).collect();
+        let peaks: Vec<DVec3> = d
+            .surface_cloud
+            .iter()
+            .zip(&curvature)
+            .filter(|(_, k)| k.class == SurfaceClass::ConvexPeak)
+            .map(|(p, _)| *p)
+            .collect();
+        let threshold = c.matching.graspability_threshold;
+        let distance = c.curvature.peak_distance.unwrap_or(1.5 * cs);
+        d.combined =
+            gtd_convex::combined_points(&pivots, &gp, &d.ground, &peaks, threshold, distance)
+                .map_err(|e| stage_error("combined criterion")(&e))?;
+        let candidates: Vec<usize> = match c.curvature.criterion {
+            Criterion::Combined => d.combined.clone(),
+            Criterion::Graspability => (0..gp.len())
+                .filter(|&i| gp[i] >= threshold && !d.ground[i])
+                .collect(),
+        };
+        let palm_m = self
+            .config
+            .gripper_params()
+            .map(|p| p.palm_diameter / 1000.0)
+            .unwrap_or(0.071);
+        let tolerance = c.curvature.cluster_tolerance.unwrap_or(palm_m);
+        let clusters = gtd_convex::cluster_targets(&pivots, &gp, &candidates, tolerance)
+            .map_err(|e| stage_error("targets")(&e))?;
+        d.targets = clusters
+            .into_iter()
+            .enumerate()
+            .map(|(rank, t)| TargetReport {
+                rank: rank + 1,
+                score: t.score,
+                members: t.members,
+                centroid_terrain: t.centroid,
+                best_terrain: t.best,
+                centroid_input: d.frame.to_input(t.centroid),
+                best_input: d.frame.to_input(t.best),
+                best_pivot: t.best_index,
+            })
+            .collect();
+        d.curvature = Some(curvature);
+        clock.lap("targets");
+        Ok(())
+    }
+}

@@ -1,0 +1,377 @@
+//! `cargo xtask bench [--quick] [--json FILE]`: per-stage and end-to-end medians of the
+//! detector (release build), each case in its own process so its peak RSS is its own.
+//!
+//! Times exclude file I/O and rendering: clouds are read (or depth images rendered) before the
+//! timed runs; the real-time cycle times depth → merged cloud → … → targets.
+
+use std::collections::BTreeMap;
+use std::process::Command;
+use std::time::Instant;
+
+use glam::DVec3;
+use gtd_pipeline::{Config, Detection, Pipeline};
+use serde_json::{json, Value};
+
+use crate::data_dir;
+
+/// The benchmark cases: name, what it is.
+pub const CASES: [(&str, &str); 6] = [
+    ("rocks-prescan", "artificial_rocks.pcd, scenario4-prescan (1 cm, no interpolation), with convex stage"),
+    ("rocks-interp-noconvex", "artificial_rocks.pcd, scenario4-prescan + interpolation, without convex stage"),
+    ("primitives-scenario1", "primitive_shapes_scan.pcd, scenario1 (5 mm, interpolation), with convex stage"),
+    ("synthetic-1.2M", "synthetic 1.2 M-point rock field (3 m x 4 m), 1 cm, scenario4-prescan, no convex stage"),
+    ("realtime-cycle", "rocks:1 scene, six 640x360 depth images (scar-e rig): depth -> ... -> targets, scenario4-realtime"),
+    ("matching-only", "artificial_rocks.pcd at 1 cm, SCAR-E, H_add 1: voxel matching alone"),
+];
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn peak_rss_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .map(str::to_string)
+        })
+        .and_then(|l| {
+            l.split_whitespace()
+                .nth(1)
+                .and_then(|k| k.parse::<f64>().ok())
+        })
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+fn read_cloud(file: &str) -> Result<Option<Vec<DVec3>>, String> {
+    let path = data_dir().join(file);
+    if !path.is_file() {
+        return Ok(None);
+    }
+    gtd_io::read_cloud_file(&path)
+        .map(|c| Some(c.points))
+        .map_err(|e| e.to_string())
+}
+
+/// A deterministic rock field: `nx × ny` points at 1 cm/`density` spacing with bumps.
+fn synthetic_cloud(width: f64, depth: f64, points: usize) -> Vec<DVec3> {
+    let scene = gtd_scene::Scene::rocks(3);
+    let area = width * depth;
+    let spacing = (area / points as f64).sqrt();
+    let (nx, ny) = ((width / spacing) as usize, (depth / spacing) as usize);
+    let mut v = Vec::with_capacity(nx * ny);
+    for j in 0..ny {
+        for i in 0..nx {
+            let (x, y) = (
+                i as f64 * spacing - width / 2.0,
+                j as f64 * spacing - depth / 2.0,
+            );
+            // Tile the 2 m rock field so any size is covered.
+            let (tx, ty) = (
+                (x + 1.0).rem_euclid(2.0) - 1.0,
+                (y + 1.0).rem_euclid(2.0) - 1.0,
+            );
+            let z = scene.height_at(tx * 0.95, ty * 0.95).unwrap_or(0.0);
+            v.push(DVec3::new(x, y, z));
+        }
+    }
+    v
+}
+
+type Runner = Box<dyn FnMut() -> Result<Vec<(String, f64)>, String>>;
+
+fn stage_times(d: &Detection) -> Vec<(String, f64)> {
+    d.timings
+        .iter()
+        .map(|t| (t.stage.to_string(), t.ms))
+        .collect()
+}
+
+fn pipeline_runner(config: Config, cloud: Vec<DVec3>) -> Result<Runner, String> {
+    let p = Pipeline::new(config).map_err(|e| e.to_string())?;
+    Ok(Box::new(move || {
+        p.run(&cloud)
+            .map(|d| stage_times(&d))
+            .map_err(|e| e.to_string())
+    }))
+}
+
+fn preset(name: &str) -> Result<Config, String> {
+    gtd_pipeline::preset(name).map_err(|e| e.to_string())
+}
+
+/// Builds the runner of a case (setup outside the timed loop); `None` = input missing.
+fn runner(case: &str) -> Result<Option<(Runner, Value)>, String> {
+    Ok(Some(match case {
+        "rocks-prescan" => {
+            let Some(cloud) = read_cloud("artificial_rocks.pcd")? else {
+                return Ok(None);
+            };
+            let n = cloud.len();
+            (
+                pipeline_runner(preset("scenario4-prescan")?, cloud)?,
+                json!({"points": n}),
+            )
+        }
+        "rocks-interp-noconvex" => {
+            let Some(cloud) = read_cloud("artificial_rocks.pcd")? else {
+                return Ok(None);
+            };
+            let mut c = preset("scenario4-prescan")?;
+            c.preprocess.interpolate = true;
+            c.curvature.enabled = false;
+            let n = cloud.len();
+            (pipeline_runner(c, cloud)?, json!({"points": n}))
+        }
+        "primitives-scenario1" => {
+            let Some(cloud) = read_cloud("primitive_shapes_scan.pcd")? else {
+                return Ok(None);
+            };
+            let n = cloud.len();
+            (
+                pipeline_runner(preset("scenario1")?, cloud)?,
+                json!({"points": n}),
+            )
+        }
+        "synthetic-1.2M" => {
+            let cloud = synthetic_cloud(3.0, 4.0, 1_200_000);
+            let mut c = preset("scenario4-prescan")?;
+            c.curvature.enabled = false;
+            let n = cloud.len();
+            (pipeline_runner(c, cloud)?, json!({"points": n}))
+        }
+        "realtime-cycle" => {
+            let scene = gtd_scene::Scene::rocks(1);
+            let rig = gtd_merge::Rig::scar_e();
+            let pose = gtd_scene::robot_pose(0.0, 0.0, 0.35, 0.0, 0.0, 0.0);
+            let images = gtd_scene::render_depth(&scene, &rig, &pose).map_err(|e| e.to_string())?;
+            let p = Pipeline::new(preset("scenario4-realtime")?).map_err(|e| e.to_string())?;
+            let pixels: usize = images.iter().map(|i| i.data().len()).sum();
+            let run: Runner = Box::new(move || {
+                p.run_depth(&rig, &images)
+                    .map(|d| stage_times(&d))
+                    .map_err(|e| e.to_string())
+            });
+            (run, json!({"cameras": 6, "pixels": pixels}))
+        }
+        "matching-only" => {
+            let Some(cloud) = read_cloud("artificial_rocks.pcd")? else {
+                return Ok(None);
+            };
+            let grid =
+                gtd_voxel::VoxelGrid::from_points(&cloud, 0.01, gtd_voxel::DEFAULT_CELL_BUDGET)
+                    .map_err(|e| e.to_string())?;
+            let mask = gtd_mask::GripperMask::generate(
+                &gtd_mask::GripperParams::scar_e(),
+                0.01,
+                gtd_mask::MaskModel::Thesis,
+                1,
+            )
+            .map_err(|e| e.to_string())?;
+            let solid = grid.solid_count();
+            let params = gtd_matcher::MatchParams { tsv: 120 };
+            let run: Runner = Box::new(move || {
+                let t = Instant::now();
+                let s =
+                    gtd_matcher::match_grid(&grid, &mask, &params).map_err(|e| e.to_string())?;
+                std::hint::black_box(s.len());
+                Ok(vec![(
+                    "matching".to_string(),
+                    t.elapsed().as_secs_f64() * 1e3,
+                )])
+            });
+            (
+                run,
+                json!({"solid_voxels": solid, "note": "raw world-frame points voxelized directly"}),
+            )
+        }
+        other => return Err(format!("unknown bench case `{other}`")),
+    }))
+}
+
+/// Runs one case in this process and prints its result as one JSON line.
+pub fn run_case(case: &str, runs: usize) -> Result<(), String> {
+    let Some((mut run, info)) = runner(case)? else {
+        println!(
+            "{}",
+            json!({"case": case, "skipped": "input file not found in ../shared/data"})
+        );
+        return Ok(());
+    };
+    run()?; // warm-up
+    let mut per_stage: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let mut order: Vec<String> = Vec::new();
+    let mut totals = Vec::new();
+    for _ in 0..runs {
+        let t = Instant::now();
+        let stages = run()?;
+        totals.push(t.elapsed().as_secs_f64() * 1e3);
+        for (name, ms) in stages {
+            if !order.contains(&name) {
+                order.push(name.clone());
+            }
+            per_stage.entry(name).or_default().push(ms);
+        }
+    }
+    let stat = |v: &mut Vec<f64>| {
+        let (min, max) = (
+            v.iter().cloned().fold(f64::INFINITY, f64::min),
+            v.iter().cloned().fold(0.0, f64::max),
+        );
+        json!({"median": median(v), "min": min, "max": max})
+    };
+    let stages: Vec<Value> = order
+        .iter()
+        .map(|n| {
+            let mut v = per_stage.get(n).cloned().unwrap_or_default();
+            json!({"stage": n, "ms": stat(&mut v)})
+        })
+        .collect();
+    println!(
+        "{}",
+        json!({
+            "case": case, "runs": runs, "info": info, "stages": stages,
+            "total_ms": stat(&mut totals), "peak_rss_mb": peak_rss_mb(),
+            "threads": rayon::current_num_threads(),
+        })
+    );
+    Ok(())
+}
+
+/// Scaling: matching + voxelizing time against solid voxels for three synthetic sizes.
+fn scaling(runs: usize) -> Result<Value, String> {
+    let mut rows = Vec::new();
+    for (w, d) in [(1.0, 1.0), (2.0, 2.0), (4.0, 4.0)] {
+        let cloud = synthetic_cloud(w, d, (w * d * 10_000.0) as usize);
+        let mut c = preset("scenario4-prescan")?;
+        c.curvature.enabled = false;
+        let p = Pipeline::new(c).map_err(|e| e.to_string())?;
+        p.run(&cloud).map_err(|e| e.to_string())?;
+        let mut times = Vec::new();
+        let mut solid = 0;
+        for _ in 0..runs {
+            let t = Instant::now();
+            let det = p.run(&cloud).map_err(|e| e.to_string())?;
+            times.push(t.elapsed().as_secs_f64() * 1e3);
+            solid = det.grid.solid_count();
+        }
+        rows.push((solid as f64, median(&mut times)));
+    }
+    // Least-squares slope of log(time) against log(solid voxels).
+    let n = rows.len() as f64;
+    let (sx, sy) = rows
+        .iter()
+        .fold((0.0, 0.0), |(a, b), (s, t)| (a + s.ln(), b + t.ln()));
+    let (mx, my) = (sx / n, sy / n);
+    let (num, den) = rows.iter().fold((0.0, 0.0), |(a, b), (s, t)| {
+        (a + (s.ln() - mx) * (t.ln() - my), b + (s.ln() - mx).powi(2))
+    });
+    Ok(json!({
+        "rows": rows.iter().map(|(s, t)| json!({"solid_voxels": s, "median_ms": t})).collect::<Vec<_>>(),
+        "exponent": num / den,
+    }))
+}
+
+/// `cargo xtask bench`.
+pub fn run(args: &[String]) -> Result<(), String> {
+    if args.first().map(String::as_str) == Some("--case") {
+        let case = args.get(1).ok_or("--case NAME")?;
+        let runs = args.get(2).and_then(|r| r.parse().ok()).unwrap_or(10);
+        return run_case(case, runs);
+    }
+    if args.first().map(String::as_str) == Some("--scaling") {
+        let runs = args.get(1).and_then(|r| r.parse().ok()).unwrap_or(5);
+        println!("{}", scaling(runs)?);
+        return Ok(());
+    }
+    let quick = args.iter().any(|a| a == "--quick");
+    let json_out = args
+        .iter()
+        .position(|a| a == "--json")
+        .and_then(|i| args.get(i + 1))
+        .cloned();
+    let runs = if quick { 3 } else { 10 };
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let mut results = Vec::new();
+    println!("gtd bench: {} runs per case after one warm-up, release build, {} threads; times exclude file I/O and rendering", runs, rayon::current_num_threads());
+    println!(
+        "{:<24} {:>10} {:>10} {:>10} {:>9}  per-stage medians [ms]",
+        "case", "median ms", "min", "max", "RSS MB"
+    );
+    for (case, what) in CASES {
+        let out = Command::new(&exe)
+            .args(["bench", "--case", case, &runs.to_string()])
+            .output()
+            .map_err(|e| e.to_string())?;
+        if !out.status.success() {
+            return Err(format!(
+                "bench case {case} failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            ));
+        }
+        let line = String::from_utf8_lossy(&out.stdout);
+        let v: Value =
+            serde_json::from_str(line.trim()).map_err(|e| format!("{case}: {e}: {line}"))?;
+        if let Some(why) = v["skipped"].as_str() {
+            println!("{case:<24} skipped: {why}");
+        } else {
+            let stages: Vec<String> = v["stages"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(|s| {
+                    format!(
+                        "{} {:.1}",
+                        s["stage"].as_str().unwrap_or("?"),
+                        s["ms"]["median"].as_f64().unwrap_or(f64::NAN)
+                    )
+                })
+                .collect();
+            println!(
+                "{case:<24} {:>10.1} {:>10.1} {:>10.1} {:>9.0}  {}",
+                v["total_ms"]["median"].as_f64().unwrap_or(f64::NAN),
+                v["total_ms"]["min"].as_f64().unwrap_or(f64::NAN),
+                v["total_ms"]["max"].as_f64().unwrap_or(f64::NAN),
+                v["peak_rss_mb"].as_f64().unwrap_or(f64::NAN),
+                stages.join(", ")
+            );
+        }
+        let mut v = v;
+        v["what"] = json!(what);
+        results.push(v);
+    }
+    let out = Command::new(&exe)
+        .args(["bench", "--scaling", if quick { "2" } else { "5" }])
+        .output()
+        .map_err(|e| e.to_string())?;
+    let scaling: Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap_or(Value::Null);
+    println!(
+        "scaling (end-to-end without convex stage vs solid voxels): {}",
+        scaling["rows"]
+    );
+    println!(
+        "fitted exponent: {:.3}",
+        scaling["exponent"].as_f64().unwrap_or(f64::NAN)
+    );
+    if let Some(path) = json_out {
+        let doc = json!({"runs": runs, "cases": results, "scaling": scaling});
+        std::fs::write(
+            &path,
+            serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?,
+        )
+        .map_err(|e| format!("{path}: {e}"))?;
+        println!("wrote {path}");
+    }
+    Ok(())
+}
