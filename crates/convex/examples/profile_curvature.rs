@@ -1,0 +1,49 @@
+//! Temporary profiling driver (callgrind): bench terrain, one compute_curvature call.
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+use glam::{DVec2, DVec3};
+use gtd_convex::{compute_curvature, CurvatureParams, SurfaceClass};
+use std::io::Write;
+
+fn terrain() -> Vec<DVec3> {
+    let shapes: Vec<(DVec2, f64)> = (0..4)
+        .flat_map(|i| (0..4).map(move |j| (i, j)))
+        .map(|(i, j)| {
+            let centre = DVec2::new(-1.2 + 0.8 * f64::from(i), -1.2 + 0.8 * f64::from(j));
+            (centre, 0.10 + 0.05 * f64::from((i + j) % 4))
+        })
+        .collect();
+    let half = 160;
+    let mut points = Vec::new();
+    for j in -half..=half {
+        for i in -half..=half {
+            let xy = DVec2::new(f64::from(i), f64::from(j)) * 0.01;
+            let z = shapes
+                .iter()
+                .map(|&(c, r)| (r * r - (xy - c).length_squared()).max(0.0).sqrt())
+                .fold(0.0, f64::max);
+            points.push(xy.extend(z));
+        }
+    }
+    points
+}
+
+fn main() {
+    let points = terrain();
+    let reps: usize = std::env::args().nth(1).map_or(1, |s| s.parse().unwrap());
+    let params = CurvatureParams::default();
+    let mut best = f64::INFINITY;
+    let mut out = Vec::new();
+    for _ in 0..reps {
+        let t = std::time::Instant::now();
+        out = compute_curvature(&points, &params).unwrap();
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    let peaks = out.iter().filter(|c| c.class == SurfaceClass::ConvexPeak).count();
+    eprintln!("{} points, {peaks} peaks, best {:.2} ms", points.len(), best * 1e3);
+    if let Some(path) = std::env::args().nth(2) {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+        for c in &out {
+            writeln!(f, "{:?} {} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}", c.class, c.neighbors, c.k1, c.k2, c.normal.x, c.normal.y, c.normal.z).unwrap();
+        }
+    }
+}

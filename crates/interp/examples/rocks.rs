@@ -1,0 +1,56 @@
+//! Times `interpolate` on a real cloud as the pipeline feeds it (1 cm downsampling, terrain
+//! frame) and prints a digest of the output bits, to check that optimisations change nothing:
+//! `cargo run --release -p gtd-interp --example rocks -- [file.pcd] [runs]`.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+use gtd_interp::{interpolate, InterpOptions, Interpolation};
+use gtd_plane::{terrain_frame, OrientationPolicy};
+use std::time::{Duration, Instant};
+
+/// FNV-1a over every output bit (coordinates, spacing, dims, outside count).
+fn digest(result: &Interpolation) -> u64 {
+    let mut hash = 0xcbf2_9ce4_8422_2325_u64;
+    let mut eat = |word: u64| {
+        for byte in word.to_le_bytes() {
+            hash = (hash ^ u64::from(byte)).wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for p in &result.points {
+        eat(p.x.to_bits());
+        eat(p.y.to_bits());
+        eat(p.z.to_bits());
+    }
+    eat(result.spacing.to_bits());
+    eat(result.grid_dims.0 as u64);
+    eat(result.grid_dims.1 as u64);
+    eat(result.nodes_outside as u64);
+    hash
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let path = args.next().unwrap_or_else(|| {
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/artificial_rocks.pcd").into()
+    });
+    let runs: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(20);
+    let cloud = gtd_io::read_cloud_file(std::path::Path::new(&path)).expect("readable cloud");
+    let points = gtd_merge::voxel_downsample(&cloud.points, 0.01).unwrap();
+    let (frame, _) = terrain_frame(&points, &OrientationPolicy::default()).unwrap();
+    let terrain = frame.to_terrain_all(&points);
+    let mut best = Duration::MAX;
+    let mut last = None;
+    for _ in 0..runs {
+        let start = Instant::now();
+        let result = interpolate(&terrain, &InterpOptions::default()).unwrap();
+        best = best.min(start.elapsed());
+        last = Some(result);
+    }
+    let result = last.unwrap();
+    println!(
+        "{} -> {} points -> {} nodes ({:?}), min of {runs}: {best:?}, digest {:016x}",
+        cloud.points.len(),
+        terrain.len(),
+        result.points.len(),
+        result.grid_dims,
+        digest(&result)
+    );
+}

@@ -1,0 +1,285 @@
+//! Writes the seed corpus of the fuzz targets into `fuzz/corpus/<target>/`: tiny synthetic
+//! PCD, PLY, depth-PNG + rig and config files made with the project's own writers (nothing is
+//! read from outside). Deterministic: running it again writes the same bytes.
+//!
+//! ```sh
+//! cargo run --manifest-path fuzz/Cargo.toml --example gen_corpus
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use glam::{DQuat, DVec3};
+use gtd_camera::{Camera, DepthEncoding, Intrinsics, Pose, RangeLimits};
+use gtd_io::{
+    write_depth_png, write_pcd_with, write_pcd_with_options, write_ply, Column, PcdFormat,
+    PcdWriteOptions, PlyFormat, PlyTable, Viewpoint,
+};
+use gtd_merge::{MountedCamera, Rig};
+use gtd_pipeline::{GripperParamsConfig, MaskModelName};
+
+type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
+
+fn main() -> Result<()> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("corpus");
+    pcd(&root.join("pcd_reader"))?;
+    ply(&root.join("ply_reader"))?;
+    depth_rig(&root.join("depth_rig"))?;
+    config(&root.join("config"))?;
+    Ok(())
+}
+
+fn write(dir: &Path, name: &str, bytes: &[u8]) -> Result<()> {
+    std::fs::create_dir_all(dir)?;
+    std::fs::write(dir.join(name), bytes)?;
+    println!("{} ({} bytes)", dir.join(name).display(), bytes.len());
+    Ok(())
+}
+
+/// A few points on a small bumpy patch (deterministic).
+fn points(n: usize) -> Vec<DVec3> {
+    (0..n)
+        .map(|i| {
+            let (x, y) = ((i % 4) as f64 * 0.01, (i / 4) as f64 * 0.01);
+            DVec3::new(x, y, 0.02 * (x * 40.0).sin() * (y * 30.0).cos())
+        })
+        .collect()
+}
+
+fn pcd(dir: &Path) -> Result<()> {
+    let p = points(6);
+    let intensity = Column::u8("intensity", vec![0, 10, 20, 30, 200, 255]);
+    let rgb = Column::u32("rgb", vec![0xff00_00ff, 0x00ff_00ff, 0x0000_ffff, 0, 1, 0xffff_ffff]);
+    let normal = Column::f32("normal_x", vec![0.0, 0.5, -0.5, 1.0, -1.0, 0.25]);
+    let label = Column::i16("label", vec![-3, -2, -1, 0, 1, 2]);
+    let cases: [(&str, PcdFormat, Vec<Column>, bool); 4] = [
+        ("ascii.pcd", PcdFormat::Ascii, vec![intensity.clone()], false),
+        ("binary.pcd", PcdFormat::Binary, vec![rgb.clone(), label], false),
+        ("binary_f64.pcd", PcdFormat::Binary, vec![normal.clone()], true),
+        (
+            "binary_compressed.pcd",
+            PcdFormat::BinaryCompressed,
+            vec![intensity, rgb, normal],
+            false,
+        ),
+    ];
+    for (name, format, extra, xyz_f64) in cases {
+        let mut bytes = Vec::new();
+        write_pcd_with(&mut bytes, &p, &extra, format, xyz_f64)?;
+        write(dir, name, &bytes)?;
+    }
+    // Organized 3 × 2 with a NaN hole and a viewpoint, compressed.
+    let mut holes = points(6);
+    holes[4] = DVec3::new(f64::NAN, f64::NAN, f64::NAN);
+    let options = PcdWriteOptions {
+        format: PcdFormat::BinaryCompressed,
+        xyz_f64: false,
+        organized: Some((3, 2)),
+        viewpoint: Some(Viewpoint {
+            translation: DVec3::new(0.1, -0.2, 0.3),
+            rotation: DQuat::from_rotation_z(0.5),
+        }),
+    };
+    let mut bytes = Vec::new();
+    write_pcd_with_options(&mut bytes, &holes, &[], &options)?;
+    write(dir, "organized_compressed.pcd", &bytes)?;
+    // Hand-written: PCL padding field, a COUNT-3 field, comments, old VERSION.
+    let text = "# .PCD v0.7 - Point Cloud Data file format\n\
+                VERSION 0.7\n\
+                FIELDS x y z _ hist rgb\n\
+                SIZE 4 4 4 1 2 4\n\
+                TYPE F F F U U F\n\
+                COUNT 1 1 1 1 3 1\n\
+                WIDTH 3\n\
+                HEIGHT 1\n\
+                VIEWPOINT 0 0 0 1 0 0 0\n\
+                POINTS 3\n\
+                DATA ascii\n\
+                0.1 0.2 0.3 0 1 2 3 4.2108e+06\n\
+                nan nan nan 0 0 0 0 0\n\
+                -1 -2 -3 7 65535 0 1 -1\n";
+    write(dir, "padding_count3.pcd", text.as_bytes())?;
+    Ok(())
+}
+
+fn ply(dir: &Path) -> Result<()> {
+    let p = points(5);
+    let xyz = |f64_xyz: bool| -> Vec<Column> {
+        let (xs, ys, zs): (Vec<f64>, Vec<f64>, Vec<f64>) =
+            (p.iter().map(|v| v.x).collect(), p.iter().map(|v| v.y).collect(), p.iter().map(|v| v.z).collect());
+        if f64_xyz {
+            vec![Column::f64("x", xs), Column::f64("y", ys), Column::f64("z", zs)]
+        } else {
+            let f = |v: Vec<f64>| v.into_iter().map(|c| c as f32).collect::<Vec<_>>();
+            vec![Column::f32("x", f(xs)), Column::f32("y", f(ys)), Column::f32("z", f(zs))]
+        }
+    };
+    let mut colour = xyz(false);
+    colour.extend([
+        Column::u8("red", vec![255, 0, 0, 10, 20]),
+        Column::u8("green", vec![0, 255, 0, 30, 40]),
+        Column::u8("blue", vec![0, 0, 255, 50, 60]),
+        Column::f32("graspability", vec![0.0, 0.25, 0.5, 0.75, 1.0]),
+    ]);
+    let mut ints = xyz(true);
+    ints.extend([
+        Column::i32("i", vec![-1, 0, 1, 2, 3]),
+        Column::u16("k", vec![0, 1, 2, 65534, 65535]),
+        Column::i8("s", vec![-128, -1, 0, 1, 127]),
+    ]);
+    let tables = [
+        ("ascii.ply", colour.clone(), PlyFormat::Ascii),
+        ("binary_le.ply", colour, PlyFormat::BinaryLittleEndian),
+        ("binary_le_f64.ply", ints.clone(), PlyFormat::BinaryLittleEndian),
+        ("ascii_f64.ply", ints, PlyFormat::Ascii),
+    ];
+    for (name, columns, format) in tables {
+        let table = PlyTable {
+            columns,
+            comments: vec!["synthetic seed".into()],
+        };
+        let mut bytes = Vec::new();
+        write_ply(&mut bytes, &table, format)?;
+        write(dir, name, &bytes)?;
+    }
+    // Hand-written: big-endian, sized type names, a face element with a list property before
+    // the vertices, obj_info.
+    let mut be = b"ply\nformat binary_big_endian 1.0\nobj_info synthetic\ncomment seed\n\
+element face 1\nproperty list uint8 int32 vertex_indices\n\
+element vertex 2\nproperty float32 x\nproperty float32 y\nproperty float32 z\nproperty uint8 red\n\
+end_header\n"
+        .to_vec();
+    be.push(3);
+    for i in [0i32, 1, 0] {
+        be.extend(i.to_be_bytes());
+    }
+    for (v, r) in [([0.5f32, -1.0, 2.0], 7u8), ([1.5, 0.0, -2.0], 200)] {
+        for c in v {
+            be.extend(c.to_be_bytes());
+        }
+        be.push(r);
+    }
+    write(dir, "big_endian_face.ply", &be)?;
+    let text = "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty double y\n\
+property double z\nproperty list uchar float n\nelement edge 1\nproperty int a\nproperty int b\n\
+end_header\n1 2 3 2 0.5 0.5\nnan 0 0 0\n-1 -2 -3 1 9\n0 1\n";
+    write(dir, "ascii_list_edge.ply", text.as_bytes())?;
+    Ok(())
+}
+
+/// `<rig TOML> 0x00 <PNG>`, the input layout of the `depth_rig` target.
+fn rig_input(rig_toml: &str, width: u32, height: u32, depth: &[u16]) -> Result<Vec<u8>> {
+    let mut bytes = rig_toml.as_bytes().to_vec();
+    bytes.push(0);
+    write_depth_png(&mut bytes, width, height, depth)?;
+    Ok(bytes)
+}
+
+fn depth_rig(dir: &Path) -> Result<()> {
+    let (w, h) = (8u32, 6u32);
+    // Depth in millimetres: a tilted plane 0.4 … 1.2 m, with holes (0) and a far value.
+    let mm: Vec<u16> = (0..w * h)
+        .map(|i| match i {
+            5 | 17 => 0,
+            30 => 4000,
+            _ => (400 + 16 * i) as u16,
+        })
+        .collect();
+    // 1. Two cameras, hfov/vfov and pinhole, rpy and quaternion (the rig file's own syntax).
+    let hand = r#"[[camera]]
+name = "front"
+width = 8
+height = 6
+hfov_deg = 87.0
+vfov_deg = 58.0
+encoding = "scale"
+scale_m_per_unit = 0.001
+min_range = 0.28
+max_range = 1.5
+translation = [0.2, 0.0, 0.0]
+rpy_deg = [-120.0, 0.0, -90.0]
+image = "front.png"
+
+[[camera]]
+name = "back"
+width = 8
+height = 6
+fu = 5.0
+fv = 5.5
+cu = 4.0
+encoding = "scale"
+scale_m_per_unit = 0.001
+min_range = 0.2
+max_range = 1.8
+translation = [-0.2, 0.0, 0.05]
+quaternion = [0.0, 0.0, 0.0, 2.0]
+"#;
+    write(dir, "two_cameras_scale.bin", &rig_input(hand, w, h, &mm)?)?;
+    // 2. A rig written by the project's rig_to_toml: normalized encoding, 3 ring cameras.
+    let camera = Camera::new(
+        Intrinsics::from_fov(w, h, 87f64.to_radians(), 58f64.to_radians())?,
+        DepthEncoding::Normalized {
+            near: 0.28,
+            far: 1.5,
+        },
+        RangeLimits::new(0.28, 1.5)?,
+    )?;
+    let ring = Rig::ring(camera, 3, std::f64::consts::FRAC_PI_6, 0.2)?;
+    let normalized: Vec<u16> = (0..w * h).map(|i| (i * 1365) as u16).collect();
+    let text = gtd_cli::rig_file::rig_to_toml(&ring);
+    write(dir, "ring3_normalized.bin", &rig_input(&text, w, h, &normalized)?)?;
+    // 3. One camera whose size differs from the image (the mismatch path), 4 × 3 image.
+    let small = Rig::new(vec![MountedCamera {
+        name: "solo".into(),
+        camera: Camera::new(
+            Intrinsics::new(5, 3, 4.0, 4.0, 2.5, 1.5)?,
+            DepthEncoding::Scale(0.0005),
+            RangeLimits::new(0.1, 3.0)?,
+        )?,
+        pose: Pose::from_euler(0.1, -0.2, 0.3, DVec3::new(0.0, 0.0, 0.35)),
+    }])?;
+    let text = gtd_cli::rig_file::rig_to_toml(&small);
+    let raw: Vec<u16> = (0..12).map(|i| 500 + 300 * i).collect();
+    write(dir, "size_mismatch.bin", &rig_input(&text, 4, 3, &raw)?)?;
+    // 4. Same one-camera rig with a matching 5 × 3 image.
+    let raw: Vec<u16> = (0..15).map(|i| if i % 4 == 0 { 0 } else { 900 + 100 * i }).collect();
+    write(dir, "solo_match.bin", &rig_input(&text, 5, 3, &raw)?)?;
+    Ok(())
+}
+
+fn config(dir: &Path) -> Result<()> {
+    for name in gtd_pipeline::PRESET_NAMES {
+        let c = gtd_pipeline::preset(name)?;
+        write(dir, &format!("{name}.toml"), c.to_toml().as_bytes())?;
+    }
+    // Explicit gripper geometry with the cylindrical model and optional lengths set.
+    let mut c = gtd_pipeline::preset("scenario2")?;
+    let g = c.gripper_params()?;
+    c.gripper.params = Some(GripperParamsConfig {
+        palm_diameter: g.palm_diameter,
+        finger_joint_diameter: g.finger_joint_diameter,
+        finger_length: g.finger_length,
+        spine_length: g.spine_length,
+        spine_depth: g.spine_depth,
+        opening_angle_deg: g.opening_angle_deg,
+        closing_angle_deg: g.closing_angle_deg,
+        opening_spine_radius: g.opening_spine_radius,
+        opening_spine_depth: g.opening_spine_depth,
+        grasp_height: g.grasp_height,
+    });
+    c.gripper.model = MaskModelName::Cylindrical;
+    c.gripper.exclude_outside = true;
+    c.grid.voxel_size = 0.02;
+    c.preprocess.interp_spacing = Some(0.01);
+    c.preprocess.interp_max_edge = Some(0.05);
+    c.curvature.peak_distance = Some(0.03);
+    c.curvature.cluster_tolerance = Some(0.02);
+    write(dir, "params_cylindrical.toml", c.to_toml().as_bytes())?;
+    // Sparse hand-written configs: defaults fill the rest.
+    write(dir, "minimal.toml", b"preset = \"mine\"\n[grid]\nvoxel_size = 0.03\n")?;
+    write(
+        dir,
+        "hubrobo.toml",
+        b"[gripper]\npreset = \"hubrobo\"\n[matching]\nh_add = 2\ntsv = 10\n[orientation]\nup = [0.0, 0.0, -1.0]\n",
+    )?;
+    Ok(())
+}
