@@ -190,3 +190,61 @@ fn viewer_works_in_headless_chromium() {
     assert!(renderers_seen.iter().any(|r| r == "canvas2d"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The viewers `cargo xtask realdata` generated from real maps (artificial_rocks, the demo
+/// scene): `GTD_VIEWER_PAGES` lists their paths. Each must load without errors, draw the map,
+/// and show fewer points at threshold 0.8 than at 0.
+#[test]
+#[ignore = "needs chromium and GTD_VIEWER_PAGES; run by cargo xtask realdata"]
+fn generated_viewer_pages_work() {
+    let pages = std::env::var_os("GTD_VIEWER_PAGES")
+        .expect("GTD_VIEWER_PAGES is not set: run this test through `cargo xtask realdata`");
+    let dir = std::env::temp_dir().join(format!("gtd-render-pages-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let paths: Vec<PathBuf> = std::env::split_paths(&pages).collect();
+    assert!(!paths.is_empty(), "GTD_VIEWER_PAGES is empty");
+    for (n, page) in paths.iter().enumerate() {
+        assert!(page.is_file(), "{} does not exist", page.display());
+        let base = format!("file://{}", page.display());
+        let mut counts = Vec::new();
+        for threshold in [0.0, 0.8] {
+            let url = format!("{base}?threshold={threshold}&probe");
+            let run = run_chromium(&dir, &["--dump-dom".to_string()], &url);
+            let attr = |name: &str| {
+                body_attribute(&run.dom, name).unwrap_or_else(|| panic!("no {name} in {url}"))
+            };
+            assert_eq!(attr("data-ready"), "1", "{url}: page did not finish");
+            assert_eq!(attr("data-errors"), "0", "{url}: uncaught errors");
+            assert_eq!(
+                attr("data-console-errors"),
+                "0",
+                "{url}: console.error calls"
+            );
+            let drawn: usize = attr("data-drawn-pixels").parse().unwrap();
+            assert!(drawn > 10_000, "{url}: only {drawn} pixels drawn");
+            counts.push(attr("data-visible-points").parse::<usize>().unwrap());
+        }
+        assert!(
+            counts[1] < counts[0],
+            "{}: the slider does not change the visible count: {counts:?}",
+            page.display()
+        );
+        let shot = dir.join(format!("page{n}.png"));
+        run_chromium(
+            &dir,
+            &[format!("--screenshot={}", shot.display())],
+            &format!("{base}?threshold=0"),
+        );
+        let (lit, total) = non_background_pixels(&shot);
+        assert!(
+            lit * 20 > total,
+            "{}: only {lit} of {total} canvas pixels show the map",
+            page.display()
+        );
+        eprintln!(
+            "{}: visible {counts:?}, {lit}/{total} canvas pixels lit",
+            page.display()
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
