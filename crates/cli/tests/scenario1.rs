@@ -21,9 +21,16 @@ fn run() -> &'static (Scene, Detection) {
     RUN.get_or_init(|| {
         let scene = Scene::primitives();
         let cloud = scene
-            .sample_surface(gtd_cli::scenario::DEMO_DENSITY, 0.0, gtd_cli::scenario::DEMO_SEED)
+            .sample_surface(
+                gtd_cli::scenario::DEMO_DENSITY,
+                0.0,
+                gtd_cli::scenario::DEMO_SEED,
+            )
             .unwrap();
-        let d = Pipeline::new(preset("scenario1").unwrap()).unwrap().run(&cloud).unwrap();
+        let d = Pipeline::new(preset("scenario1").unwrap())
+            .unwrap()
+            .run(&cloud)
+            .unwrap();
         (scene, d)
     })
 }
@@ -37,7 +44,10 @@ fn voxels_of(scene: &Scene, d: &Detection, name: &str) -> (Shape, Vec<Voxel>) {
         .iter()
         .zip(&d.ground)
         .filter(|(_, g)| !**g)
-        .map(|(s, _)| Voxel { p: d.frame.to_input(d.grid.centre(s.index)), gp: s.graspability })
+        .map(|(s, _)| Voxel {
+            p: d.frame.to_input(d.grid.centre(s.index)),
+            gp: s.graspability,
+        })
         .filter(|v| v.p.x >= lo.x && v.p.x <= hi.x && v.p.y >= lo.y && v.p.y <= hi.y)
         .collect();
     (o.shape.clone(), v)
@@ -62,19 +72,31 @@ fn thesis_expectations_for_the_primitive_shapes() {
     };
     let all = |name: &str| max_gp(voxels_of(&scene, &d, name).1.iter());
     for o in scene.objects() {
-        println!("{:<16} max G_P {:.3}  top (2 cm) G_P {:.3}", o.name, all(&o.name), top(&o.name));
+        println!(
+            "{:<16} max G_P {:.3}  top (2 cm) G_P {:.3}",
+            o.name,
+            all(&o.name),
+            top(&o.name)
+        );
     }
 
     // Met: maxima at the top centre of hemispheres 2–4 (the top reaches the best score of the shape).
     for name in ["hemisphere-2", "hemisphere-3", "hemisphere-4"] {
         assert!(top(name) >= 0.95, "{name}: top G_P {:.3}", top(name));
-        assert!(top(name) >= all(name) - 1e-9, "{name}: maximum not at the top");
+        assert!(
+            top(name) >= all(name) - 1e-9,
+            "{name}: maximum not at the top"
+        );
     }
     // Met: the middle cone has its maximum at the top.
     assert!(top("cone-3") >= 0.95 && top("cone-3") >= all("cone-3") - 1e-9);
     // Met: the large hemisphere's flat top is less graspable than the tops of hemispheres 2–4.
     for name in ["hemisphere-2", "hemisphere-3", "hemisphere-4"] {
-        assert!(top("hemisphere-1") < top(name), "hemisphere-1 top {:.3} vs {name}", top("hemisphere-1"));
+        assert!(
+            top("hemisphere-1") < top(name),
+            "hemisphere-1 top {:.3} vs {name}",
+            top("hemisphere-1")
+        );
     }
     // Met: the capsules are graspable on their crest (top 2 cm).
     for name in ["half-capsule-2", "half-capsule-3", "half-capsule-4"] {
@@ -83,12 +105,23 @@ fn thesis_expectations_for_the_primitive_shapes() {
     // Met: the large capsule (crest from y = −0.15 to +0.15, caps beyond) has its crest maxima
     // towards both ends, not in the middle.
     let (shape, v) = voxels_of(&scene, &d, "half-capsule-1");
-    let crest: Vec<&Voxel> = v.iter().filter(|v| v.p.z >= shape.bounds().1.z - 0.02).collect();
+    let crest: Vec<&Voxel> = v
+        .iter()
+        .filter(|v| v.p.z >= shape.bounds().1.z - 0.02)
+        .collect();
     let middle = max_gp(crest.iter().copied().filter(|v| v.p.y.abs() < 0.05));
     for (label, sign) in [("-y end", -1.0), ("+y end", 1.0)] {
-        let end = max_gp(crest.iter().copied().filter(|v| (0.1..0.22).contains(&(sign * v.p.y))));
+        let end = max_gp(
+            crest
+                .iter()
+                .copied()
+                .filter(|v| (0.1..0.22).contains(&(sign * v.p.y))),
+        );
         println!("half-capsule-1 crest: {label} {end:.3}, middle {middle:.3}");
-        assert!(end > middle, "large capsule: {label} {end:.3} vs middle {middle:.3}");
+        assert!(
+            end > middle,
+            "large capsule: {label} {end:.3} vs middle {middle:.3}"
+        );
     }
 }
 
@@ -106,7 +139,10 @@ fn hemispheres_of_radius_10_to_20_cm_yield_a_target_at_their_top() {
             .unwrap();
         let horizontal = (nearest - top).truncate().length();
         println!("{name}: target centroid {nearest:?}, top {top:?}, {horizontal:.3} m off");
-        assert!(horizontal <= 0.03 && (nearest.z - top.z).abs() <= 0.03, "{name}: nearest target {nearest:?} vs top {top:?}");
+        assert!(
+            horizontal <= 0.03 && (nearest.z - top.z).abs() <= 0.03,
+            "{name}: nearest target {nearest:?} vs top {top:?}"
+        );
     }
 }
 
@@ -114,7 +150,10 @@ fn hemispheres_of_radius_10_to_20_cm_yield_a_target_at_their_top() {
 fn flat_ground_yields_no_target() {
     let scene = Scene::new("flat", DVec2::splat(0.6)).unwrap();
     let cloud = scene.sample_surface(20_000.0, 0.001, 3).unwrap();
-    let d = Pipeline::new(preset("scenario1").unwrap()).unwrap().run(&cloud).unwrap();
+    let d = Pipeline::new(preset("scenario1").unwrap())
+        .unwrap()
+        .run(&cloud)
+        .unwrap();
     assert!(!d.scores.is_empty());
     assert_eq!(d.peak_count(), 0);
     assert!(d.targets.is_empty(), "{:?}", d.targets);

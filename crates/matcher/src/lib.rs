@@ -14,15 +14,19 @@
 //!   `G_P = G − (TSV − SSV)/TSV` clamped to `[0, 1]`, else `G_P = G`.
 //!
 //! # How it is fast
-//! Grid x-rows are contiguous bits ([`gtd_voxel::VoxelGrid::words`]). For a mask layer whose
-//! cells are all counted, SSV comes from a per-layer summed-area table (four lookups), and GSV
-//! either from summing the solid mask rows or, when fewer rows are void, as the box count minus
-//! the void rows — for the thesis mask only the palm disc and the bottom void discs need rows.
-//! A row is counted by extracting the `side` grid bits under it with one two-word shift, ANDing
-//! with the precomputed mask row words and popcounting. The tables are built only when the rows
-//! they save outweigh their cost and they fit in 2²⁶ entries; otherwise every layer is summed by
-//! rows. Pivots are scored in parallel with rayon; all counts are integers and the output order
-//! is fixed, so the result is bit-identical for any thread count.
+//! Grid x-rows are contiguous bits ([`gtd_voxel::VoxelGrid::words`]). The mask is flattened once
+//! into a list of 64-bit row pieces with bit offsets relative to the pivot, so one pivot is a
+//! branch-free loop of "two-word window, AND, popcount" (`engine::count_pivot`, the hot loop);
+//! layers above or below the grid read as zero without a test. For a mask layer whose cells are
+//! all counted, SSV is a box count instead of rows, and GSV either the sum of the solid mask
+//! rows or, when fewer rows are void, the box count minus the void rows — for the thesis mask
+//! only the palm disc and the bottom void discs need rows (54 of 270).
+//! Box counts come from a sliding window: pivots are grouped by row `j`, and for the `side` grid
+//! rows under a pivot group a small x-prefix table per layer (`nz·(nx + 1)` 16-bit entries)
+//! makes each layer's box two lookups; moving to the next `j` adds one grid slab and removes
+//! another, touching only rows that hold solid cells. Groups of rows are chunked (by pivot
+//! count, independent of the thread count) and scored in parallel with rayon; all counts are
+//! integers and the output order is fixed, so the result is bit-identical for any thread count.
 //!
 //! ```rust
 //! use glam::DVec3;
