@@ -28,8 +28,12 @@ fn digest(result: &Interpolation) -> u64 {
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let path = args.next().unwrap_or_else(|| {
-        concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/artificial_rocks.pcd").into()
+    let path = args.next().filter(|a| !a.is_empty()).unwrap_or_else(|| {
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../../shared/data/artificial_rocks.pcd"
+        )
+        .into()
     });
     let runs: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(20);
     let cloud = gtd_io::read_cloud_file(std::path::Path::new(&path)).expect("readable cloud");
@@ -37,20 +41,25 @@ fn main() {
     let (frame, _) = terrain_frame(&points, &OrientationPolicy::default()).unwrap();
     let terrain = frame.to_terrain_all(&points);
     let mut best = Duration::MAX;
+    let mut first = None;
     let mut last = None;
     for _ in 0..runs {
         let start = Instant::now();
         let result = interpolate(&terrain, &InterpOptions::default()).unwrap();
-        best = best.min(start.elapsed());
+        let elapsed = start.elapsed();
+        best = best.min(elapsed);
+        // The pipeline calls it once per cloud: the first (cold) call is what it pays.
+        first.get_or_insert(elapsed);
         last = Some(result);
     }
     let result = last.unwrap();
     println!(
-        "{} -> {} points -> {} nodes ({:?}), min of {runs}: {best:?}, digest {:016x}",
+        "{} -> {} points -> {} nodes ({:?}), first call {:?}, min of {runs}: {best:?}, digest {:016x}",
         cloud.points.len(),
         terrain.len(),
         result.points.len(),
         result.grid_dims,
+        first.unwrap_or_default(),
         digest(&result)
     );
 }

@@ -20,6 +20,10 @@
 //!   that a bug).
 //! * **Coincident x-y.** Points sharing an exact x-y position are merged before triangulation,
 //!   keeping the highest z, which does not depend on the input order.
+//! * **Insertion order.** The distinct points are inserted one by one along a Hilbert curve
+//!   (ties broken by x, then y), so each insertion starts next to the previous one; this is
+//!   faster than spade's bulk loader and, being a function of the point set only, keeps the
+//!   triangulation and its face order independent of the input order.
 //! * **Long triangles.** Optionally ([`InterpOptions::max_edge`]), triangles with an edge longer
 //!   than a limit are not used, so large holes are not bridged.
 //!
@@ -264,19 +268,15 @@ pub fn interpolate(
     let (nx, ny) = (nodes_x as usize, nodes_y as usize);
     let total = nx.checked_mul(ny).ok_or(budget_error)?;
 
-    let triangulation: DelaunayTriangulation<Vertex> =
-        DelaunayTriangulation::bulk_load(vertices)
-            .map_err(|e| InterpError::Triangulation(e.to_string()))?;
+    let triangulation = triangulate(vertices)?;
     if triangulation.num_inner_faces() == 0 {
         return Err(InterpError::Collinear { distinct });
     }
 
     let grid = Grid {
-        origin_x: min.x,
-        origin_y: min.y,
-        spacing,
+        x: Axis::new(min.x, spacing, nx),
+        y: Axis::new(min.y, spacing, ny),
         nx,
-        ny,
     };
     let max_edge_sq = options.max_edge.map(|e| e * e);
     // NaN marks "no value yet": every interpolated z is finite, and z = 0 is a value.
@@ -295,9 +295,9 @@ pub fn interpolate(
     }
 
     let mut nodes = Vec::with_capacity(total.min(points.len().saturating_mul(2)));
-    for (j, row) in z_values.chunks_exact(nx).enumerate() {
+    for (j, row) in (0_i64..).zip(z_values.chunks_exact(nx)) {
         let y = grid_coordinate(min.y, spacing, j);
-        for (i, &z) in row.iter().enumerate() {
+        for (i, &z) in (0_i64..).zip(row) {
             if !z.is_nan() {
                 nodes.push(DVec3::new(grid_coordinate(min.x, spacing, i), y, z));
             }
@@ -320,8 +320,11 @@ pub fn eq_3_5_spacing(point_count: usize, width_x: f64, width_y: f64) -> f64 {
 }
 
 /// Coordinate of grid index `index` along one axis. The single place that defines node
-/// positions, so the rasteriser's range search and the output agree bit for bit.
-fn grid_coordinate(origin: f64, spacing: f64, index: usize) -> f64 {
+/// positions, so the rasteriser's range search and the output agree bit for bit. (`i64`, not
+/// `usize`: x86-64 converts a signed integer in one instruction, an unsigned one in several,
+/// and this runs a few times per triangle. Indices stay far below 2⁵³, so the value is the
+/// same.)
+fn grid_coordinate(origin: f64, spacing: f64, index: i64) -> f64 {
     origin + index as f64 * spacing
 }
 
@@ -337,7 +340,7 @@ fn axis_node_count(origin: f64, max: f64, spacing: f64) -> Option<f64> {
     if estimate > 4.0e15 {
         return Some(estimate);
     }
-    let mut count = estimate as usize;
+    let mut count = estimate as i64;
     while grid_coordinate(origin, spacing, count) <= max {
         count += 1;
     }
@@ -349,81 +352,118 @@ fn axis_node_count(origin: f64, max: f64, spacing: f64) -> Option<f64> {
 
 /// The regular node grid.
 struct Grid {
-    origin_x: f64,
-    origin_y: f64,
-    spacing: f64,
+    x: Axis,
+    y: Axis,
+    /// Nodes per row (`x.last + 1`), for the row-major index.
     nx: usize,
-    ny: usize,
 }
 
-impl Grid {
-    /// Indices of the nodes along one axis whose coordinate lies in [lo, hi], or `None`.
-    fn index_range(
-        origin: f64,
-        spacing: f64,
-        count: usize,
-        lo: f64,
-        hi: f64,
-    ) -> Option<(usize, usize)> {
-        let last = count.checked_sub(1)?;
-        // Estimate from the quotient, then correct against the exact node coordinates.
-        let mut first = ((lo - origin) / spacing).ceil().max(0.0).min(last as f64) as usize;
-        while first > 0 && grid_coordinate(origin, spacing, first - 1) >= lo {
+/// One axis of the grid: nodes origin + i·spacing for i in 0..=last.
+#[derive(Debug, Clone, Copy)]
+struct Axis {
+    origin: f64,
+    spacing: f64,
+    /// 1 / spacing, for the index estimates only (the node coordinates decide).
+    inv_spacing: f64,
+    last: i64,
+}
+
+impl Axis {
+    /// `count` ≥ 1 and ≤ the node budget, so it fits an i64.
+    fn new(origin: f64, spacing: f64, count: usize) -> Self {
+        Self {
+            origin,
+            spacing,
+            inv_spacing: 1.0 / spacing,
+            last: i64::try_from(count).unwrap_or(i64::MAX) - 1,
+        }
+    }
+
+    fn coordinate(&self, index: i64) -> f64 {
+        grid_coordinate(self.origin, self.spacing, index)
+    }
+
+    /// Indices of the nodes whose coordinate lies in [lo, hi], as `first..=end` (empty when
+    /// first > end). Exact: the quotient only estimates, the node coordinates decide; on any sane
+    /// grid the estimate is off by at most one step, so each walk below is a test or two.
+    fn range(&self, lo: f64, hi: f64) -> (i64, i64) {
+        // `as i64` saturates (and maps NaN to 0); the clamps keep the walks in range.
+        let mut first = (((lo - self.origin) * self.inv_spacing).ceil() as i64).clamp(0, self.last);
+        while first > 0 && self.coordinate(first - 1) >= lo {
             first -= 1;
         }
-        while first <= last && grid_coordinate(origin, spacing, first) < lo {
+        while first <= self.last && self.coordinate(first) < lo {
             first += 1;
         }
-        let mut end = ((hi - origin) / spacing).floor().max(0.0).min(last as f64) as usize;
-        while end < last && grid_coordinate(origin, spacing, end + 1) <= hi {
+        let mut end = (((hi - self.origin) * self.inv_spacing).floor() as i64).clamp(0, self.last);
+        while end < self.last && self.coordinate(end + 1) <= hi {
             end += 1;
         }
-        while grid_coordinate(origin, spacing, end) > hi {
-            end = end.checked_sub(1)?;
+        while end >= first && self.coordinate(end) > hi {
+            end -= 1;
         }
-        (first <= end).then_some((first, end))
+        (first, end)
     }
 }
 
 /// Assigns the barycentric z of triangle `[a, b, c]` (counter-clockwise, as spade returns
 /// inner faces) to every still unassigned node inside it, edges inclusive.
+///
+/// The hot loop of the interpolation: it runs once per triangle (about two per input point), and
+/// most triangles are about a grid cell in size and contain zero or one node, so the
+/// per-triangle and per-row work is what counts. The rows come from the y extent; in each row
+/// the candidate nodes come from where the row crosses the long edge (lowest to highest vertex)
+/// and the short edge at that height, widened by a rounding margin; only those candidates get
+/// the exact test, which alone decides.
 fn rasterize_triangle(grid: &Grid, [a, b, c]: [Vertex; 3], z_values: &mut [f64]) {
     let (pa, pb, pc) = (a.position, b.position, c.position);
+    // Corners by height: bottom ≤ middle ≤ top.
+    let (mut bottom, mut middle, mut top) = (pa, pb, pc);
+    if middle.y < bottom.y {
+        std::mem::swap(&mut middle, &mut bottom);
+    }
+    if top.y < middle.y {
+        std::mem::swap(&mut top, &mut middle);
+        if middle.y < bottom.y {
+            std::mem::swap(&mut middle, &mut bottom);
+        }
+    }
+    let (j0, j1) = grid.y.range(bottom.y, top.y);
+    if j0 > j1 {
+        return; // between two rows
+    }
     let x_lo = pa.x.min(pb.x).min(pc.x);
     let x_hi = pa.x.max(pb.x).max(pc.x);
-    let y_lo = pa.y.min(pb.y).min(pc.y);
-    let y_hi = pa.y.max(pb.y).max(pc.y);
-    let Some((j0, j1)) = Grid::index_range(grid.origin_y, grid.spacing, grid.ny, y_lo, y_hi) else {
-        return;
-    };
     let (ra, rb, rc) = (robust_coord(pa), robust_coord(pb), robust_coord(pc));
     // Rounding bound for the row spans below (a few ulps of the coordinates, generously).
     let margin = 1e-12 * ((x_hi - x_lo) + x_lo.abs() + x_hi.abs());
     for j in j0..=j1 {
-        let y = grid_coordinate(grid.origin_y, grid.spacing, j);
-        // Only the nodes of this row near the triangle's span are tested (exactly) below.
-        let Some((span_lo, span_hi)) = row_span([pa, pb, pc], y) else {
+        let y = grid.y.coordinate(j);
+        // bottom.y ≤ y ≤ top.y exactly, so the long edge and one short edge cross this row.
+        let (long_lo, long_hi) = edge_crossing(bottom, top, y);
+        let (short_lo, short_hi) = if y <= middle.y {
+            edge_crossing(bottom, middle, y)
+        } else {
+            edge_crossing(middle, top, y)
+        };
+        let lo = (long_lo.min(short_lo) - margin).max(x_lo);
+        let hi = (long_hi.max(short_hi) + margin).min(x_hi);
+        let (i0, i1) = grid.x.range(lo, hi);
+        if i0 > i1 {
+            continue;
+        }
+        // 0 ≤ i0 ≤ i1 ≤ x.last and 0 ≤ j ≤ y.last, so the casts and the slice are in range.
+        let row_start = j as usize * grid.nx;
+        let Some(slots) = z_values.get_mut(row_start + i0 as usize..=row_start + i1 as usize)
+        else {
             continue;
         };
-        let Some((i0, i1)) = Grid::index_range(
-            grid.origin_x,
-            grid.spacing,
-            grid.nx,
-            (span_lo - margin).max(x_lo),
-            (span_hi + margin).min(x_hi),
-        ) else {
-            continue;
-        };
-        let row_start = j * grid.nx;
-        for i in i0..=i1 {
-            let Some(slot) = z_values.get_mut(row_start + i) else {
-                continue;
-            };
+        for (i, slot) in (i0..).zip(slots) {
             if !slot.is_nan() {
                 continue; // taken by an earlier triangle
             }
             let p = robust::Coord {
-                x: grid_coordinate(grid.origin_x, grid.spacing, i),
+                x: grid.x.coordinate(i),
                 y,
             };
             // Exact-sign orientations: twice the signed areas of the sub-triangles opposite
@@ -442,32 +482,32 @@ fn rasterize_triangle(grid: &Grid, [a, b, c]: [Vertex; 3], z_values: &mut [f64])
     }
 }
 
-/// The x interval where the horizontal line at `y` meets the triangle, up to rounding: each
-/// edge crossing is clamped to its edge's x extent, so the error stays within a few ulps of
-/// the coordinates. `None` when the line misses the triangle.
-fn row_span(corners: [Point2<f64>; 3], y: f64) -> Option<(f64, f64)> {
-    let mut lo = f64::INFINITY;
-    let mut hi = f64::NEG_INFINITY;
-    for (p, q) in [
-        (corners[0], corners[1]),
-        (corners[1], corners[2]),
-        (corners[2], corners[0]),
-    ] {
-        let (y_min, y_max) = if p.y <= q.y { (p.y, q.y) } else { (q.y, p.y) };
-        if y < y_min || y > y_max {
-            continue;
-        }
-        let (x_min, x_max) = if p.x <= q.x { (p.x, q.x) } else { (q.x, p.x) };
-        if p.y == q.y {
-            lo = lo.min(x_min);
-            hi = hi.max(x_max);
-        } else {
-            let x = (p.x + (y - p.y) * (q.x - p.x) / (q.y - p.y)).clamp(x_min, x_max);
-            lo = lo.min(x);
-            hi = hi.max(x);
-        }
+/// Where the horizontal line at `y` (with p.y ≤ y ≤ q.y) meets edge p–q, as an x interval: the
+/// whole edge when it is horizontal, else the crossing clamped to the edge's x extent, so the
+/// rounding error stays within a few ulps of the coordinates.
+fn edge_crossing(p: Point2<f64>, q: Point2<f64>, y: f64) -> (f64, f64) {
+    let (x_min, x_max) = if p.x <= q.x { (p.x, q.x) } else { (q.x, p.x) };
+    if p.y == q.y {
+        return (x_min, x_max);
     }
-    (lo <= hi).then_some((lo, hi))
+    let x = (p.x + (y - p.y) * (q.x - p.x) / (q.y - p.y)).clamp(x_min, x_max);
+    (x, x)
+}
+
+/// Delaunay triangulation of the distinct vertices, inserted one by one in the given (Hilbert)
+/// order. spade starts each point location at the previously inserted vertex, so with a
+/// spatially coherent order every walk is a step or two. Measured on 73 k real points: about a
+/// third fewer instructions (callgrind) and a quarter less wall time than `bulk_load`, which
+/// re-sorts by distance to the centroid and sweeps a circle; `bulk_load_stable` is slower still.
+fn triangulate(vertices: Vec<Vertex>) -> Result<DelaunayTriangulation<Vertex>, InterpError> {
+    let count = vertices.len();
+    let mut triangulation = DelaunayTriangulation::with_capacity(count, 3 * count, 2 * count);
+    for vertex in vertices {
+        triangulation
+            .insert(vertex)
+            .map_err(|e| InterpError::Triangulation(e.to_string()))?;
+    }
+    Ok(triangulation)
 }
 
 fn robust_coord(p: Point2<f64>) -> robust::Coord<f64> {
@@ -491,10 +531,14 @@ fn validate_options(options: &InterpOptions) -> Result<(), InterpError> {
 }
 
 /// Validates the points and merges exact x-y duplicates, keeping the highest z (an
-/// order-independent choice). The result is sorted by (x, y), so the triangulation input — and
-/// with it the face order — does not depend on the input order either.
+/// order-independent choice). The result is sorted along a Hilbert curve over the bounding box,
+/// ties broken by x then y: a function of the point set alone, so the triangulation — and with
+/// it the face order — does not depend on the input order either. The same sort brings exact
+/// duplicates together (equal positions have equal keys), so merging them costs one pass.
 fn distinct_vertices(points: &[DVec3]) -> Result<Vec<Vertex>, InterpError> {
     let mut vertices = Vec::with_capacity(points.len());
+    let mut min = Point2::new(f64::INFINITY, f64::INFINITY);
+    let mut max = Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY);
     for (index, &point) in points.iter().enumerate() {
         if !point.is_finite() {
             return Err(InterpError::NonFinite { index, point });
@@ -505,20 +549,118 @@ fn distinct_vertices(points: &[DVec3]) -> Result<Vec<Vertex>, InterpError> {
                 limit: spade::MAX_ALLOWED_VALUE,
             });
         }
+        let position = Point2::new(flush_tiny(point.x), flush_tiny(point.y));
+        min = Point2::new(min.x.min(position.x), min.y.min(position.y));
+        max = Point2::new(max.x.max(position.x), max.y.max(position.y));
         vertices.push(Vertex {
-            position: Point2::new(flush_tiny(point.x), flush_tiny(point.y)),
+            position,
             z: point.z,
         });
     }
-    vertices.sort_unstable_by(|p, q| {
-        p.position
-            .x
-            .total_cmp(&q.position.x)
-            .then(p.position.y.total_cmp(&q.position.y))
-            .then(q.z.total_cmp(&p.z)) // highest z first within an x-y position
-    });
-    vertices.dedup_by(|later, kept| later.position == kept.position);
-    Ok(vertices)
+    let curve = HilbertCurve::new(min, max);
+    let mut keyed: Vec<(u32, Vertex)> = vertices
+        .into_iter()
+        .map(|v| (curve.key(v.position), v))
+        .collect();
+    // Sorting by the key alone is a cheap integer comparison per step; only the rare runs of
+    // equal keys are then ordered by position (highest z first within a position), which makes
+    // the order a function of the point set.
+    keyed.sort_unstable_by_key(|&(key, _)| key);
+    for run in keyed.chunk_by_mut(|p, q| p.0 == q.0) {
+        if run.len() > 1 {
+            run.sort_unstable_by(|(_, p), (_, q)| {
+                p.position
+                    .x
+                    .total_cmp(&q.position.x)
+                    .then(p.position.y.total_cmp(&q.position.y))
+                    .then(q.z.total_cmp(&p.z))
+            });
+        }
+    }
+    // Equal positions have equal keys, so duplicates are adjacent now.
+    keyed.dedup_by(|later, kept| later.1.position == kept.1.position);
+    Ok(keyed.into_iter().map(|(_, v)| v).collect())
+}
+
+/// Hilbert curve of order 16 over a bounding box: positions are quantised to a 65 536²
+/// lattice (far finer than the point spacing, so key ties are rare and only cost the tie-break).
+struct HilbertCurve {
+    min: Point2<f64>,
+    scale_x: f64,
+    scale_y: f64,
+}
+
+impl HilbertCurve {
+    const SIDE: u32 = 1 << 16;
+
+    fn new(min: Point2<f64>, max: Point2<f64>) -> Self {
+        let scale = |width: f64| {
+            let scale = f64::from(Self::SIDE - 1) / width;
+            if scale.is_finite() {
+                scale
+            } else {
+                0.0
+            }
+        };
+        Self {
+            min,
+            scale_x: scale(max.x - min.x),
+            scale_y: scale(max.y - min.y),
+        }
+    }
+
+    /// Index along the curve. `as u32` saturates, so rounding at the box edge cannot leave
+    /// the lattice.
+    fn key(&self, p: Point2<f64>) -> u32 {
+        let x = (((p.x - self.min.x) * self.scale_x) as u32).min(Self::SIDE - 1);
+        let y = (((p.y - self.min.y) * self.scale_y) as u32).min(Self::SIDE - 1);
+        hilbert_index(x, y)
+    }
+}
+
+/// Hilbert index of a cell of the 2¹⁶ × 2¹⁶ lattice, branch-free: the per-level quadrant
+/// rotations are composed by a parallel prefix scan over the bits (F. Giesen's formulation of
+/// the classic xy→d loop, which `tests::hilbert_matches_the_textbook_loop` checks it against).
+/// Measured with callgrind: the loop took ~290 instructions per point (with unpredictable
+/// branches), this ~100 including the quantisation.
+fn hilbert_index(x: u32, y: u32) -> u32 {
+    const MASK: u32 = 0xFFFF;
+    let (mut a_, mut b_, mut c_, mut d_);
+    {
+        let a = x ^ y;
+        let b = MASK ^ a;
+        let c = MASK ^ (x | y);
+        let d = x & (y ^ MASK);
+        a_ = a | (b >> 1);
+        b_ = (a >> 1) ^ a;
+        c_ = ((c >> 1) ^ (b & (d >> 1))) ^ c;
+        d_ = ((a & (c >> 1)) ^ (d >> 1)) ^ d;
+    }
+    for shift in [2, 4] {
+        let (a, b, c, d) = (a_, b_, c_, d_);
+        a_ = (a & (a >> shift)) ^ (b & (b >> shift));
+        b_ = (a & (b >> shift)) ^ (b & ((a ^ b) >> shift));
+        c_ = c ^ ((a & (c >> shift)) ^ (b & (d >> shift)));
+        d_ = d ^ ((b & (c >> shift)) ^ ((a ^ b) & (d >> shift)));
+    }
+    {
+        let (a, b, c, d) = (a_, b_, c_, d_);
+        c_ = c ^ ((a & (c >> 8)) ^ (b & (d >> 8)));
+        d_ = d ^ ((b & (c >> 8)) ^ ((a ^ b) & (d >> 8)));
+    }
+    let a = c_ ^ (c_ >> 1);
+    let b = d_ ^ (d_ >> 1);
+    let i0 = x ^ y;
+    let i1 = b | (MASK ^ (i0 | a));
+    (spread_bits(i1) << 1) | spread_bits(i0)
+}
+
+/// Moves bit k of a 16-bit value to bit 2k.
+fn spread_bits(v: u32) -> u32 {
+    let v = (v | (v << 8)) & 0x00FF_00FF;
+    let v = (v | (v << 4)) & 0x0F0F_0F0F;
+    let v = (v | (v << 2)) & 0x3333_3333;
+    (v | (v << 1)) & 0x5555_5555
 }
 
 /// Maps values too small for the exact predicates (|v| < 2⁻¹⁴², spade's `MIN_ALLOWED_VALUE`)
@@ -540,18 +682,28 @@ mod tests {
         assert_eq!(axis_node_count(0.0, 1.0, 0.25), Some(5.0));
         assert_eq!(axis_node_count(0.0, 0.99, 0.25), Some(4.0));
         // 0.1 steps: 0.1·3 = 0.30000000000000004 > 0.3, so the rounding decides, consistently.
-        let count = axis_node_count(0.0, 0.3, 0.1).unwrap() as usize;
+        let count = axis_node_count(0.0, 0.3, 0.1).unwrap() as i64;
         assert!(grid_coordinate(0.0, 0.1, count - 1) <= 0.3);
         assert!(grid_coordinate(0.0, 0.1, count) > 0.3);
     }
 
     #[test]
     fn index_range_is_exact() {
-        assert_eq!(Grid::index_range(0.0, 0.5, 5, 0.5, 1.0), Some((1, 2)));
-        assert_eq!(Grid::index_range(0.0, 0.5, 5, 0.6, 0.9), None);
-        assert_eq!(Grid::index_range(0.0, 0.5, 5, -3.0, 9.0), Some((0, 4)));
-        assert_eq!(Grid::index_range(0.0, 0.5, 5, 2.1, 9.0), None);
-        assert_eq!(Grid::index_range(0.0, 0.5, 5, -3.0, -1.0), None);
+        let axis = Axis::new(0.0, 0.5, 5);
+        let range = |lo, hi| {
+            let (first, end) = axis.range(lo, hi);
+            (first <= end).then_some((first, end))
+        };
+        assert_eq!(range(0.5, 1.0), Some((1, 2)));
+        assert_eq!(range(0.6, 0.9), None);
+        assert_eq!(range(-3.0, 9.0), Some((0, 4)));
+        assert_eq!(range(2.1, 9.0), None);
+        assert_eq!(range(-3.0, -1.0), None);
+        // 0.1 steps: the node coordinates, not the quotient, decide the boundaries.
+        let tenth = Axis::new(0.0, 0.1, 10);
+        let (first, end) = tenth.range(0.3, 0.7);
+        assert!(tenth.coordinate(first) >= 0.3 && tenth.coordinate(first - 1) < 0.3);
+        assert!(tenth.coordinate(end) <= 0.7 && tenth.coordinate(end + 1) > 0.7);
     }
 
     #[test]
@@ -621,6 +773,44 @@ mod tests {
             Err(InterpError::CoordinateTooLarge { index: 2, .. })
                 | Err(InterpError::NodeBudgetExceeded { .. })
         ));
+    }
+
+    /// The textbook xy→d loop (Wikipedia, "Hilbert curve").
+    fn hilbert_reference(mut x: u32, mut y: u32) -> u32 {
+        let side = 1_u32 << 16;
+        let mut d = 0;
+        let mut s = side / 2;
+        while s > 0 {
+            let rx = u32::from(x & s != 0);
+            let ry = u32::from(y & s != 0);
+            d += s * s * ((3 * rx) ^ ry);
+            if ry == 0 {
+                if rx == 1 {
+                    x = side - 1 - x;
+                    y = side - 1 - y;
+                }
+                std::mem::swap(&mut x, &mut y);
+            }
+            s /= 2;
+        }
+        d
+    }
+
+    #[test]
+    fn hilbert_matches_the_textbook_loop() {
+        let mut state = 7_u64;
+        for k in 0..20_000_u32 {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            let (x, y) = if k < 4096 {
+                (k % 64, k / 64) // a full corner block
+            } else {
+                ((state >> 16) as u32 & 0xFFFF, (state >> 40) as u32 & 0xFFFF)
+            };
+            assert_eq!(hilbert_index(x, y), hilbert_reference(x, y), "({x}, {y})");
+        }
+        assert_eq!(hilbert_index(0xFFFF, 0), u32::MAX);
     }
 
     #[test]

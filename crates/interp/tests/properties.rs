@@ -253,6 +253,32 @@ fn output_is_bit_reproducible() {
     assert_eq!(a, b);
 }
 
+#[test]
+fn output_does_not_depend_on_the_input_order() {
+    // Distinct points (no merge step), and a lattice full of cocircular quadruples, where the
+    // Delaunay triangulation is not unique and only the insertion order decides it.
+    let lattice: Vec<DVec3> = (0..900)
+        .map(|k| {
+            let (x, y) = (f64::from(k % 30) * 0.1, f64::from(k / 30) * 0.1);
+            DVec3::new(x, y, (3.0 * x).sin() * y)
+        })
+        .collect();
+    for cloud in [random_cloud(8, 5000, 2.0, 1.0), lattice] {
+        let forward = interpolate(&cloud, &InterpOptions::default()).unwrap();
+        let mut shuffled = cloud.clone();
+        let mut rng = TestRng(9);
+        for i in (1..shuffled.len()).rev() {
+            let j = (rng.uniform() * (i + 1) as f64) as usize;
+            shuffled.swap(i, j.min(i));
+        }
+        assert_eq!(
+            interpolate(&shuffled, &InterpOptions::default()).unwrap(),
+            forward
+        );
+        check_grid(&cloud, &forward);
+    }
+}
+
 fn arb_cloud() -> impl Strategy<Value = Vec<DVec3>> {
     prop::collection::vec(
         (-5.0..5.0_f64, -5.0..5.0_f64).prop_map(|(x, y)| DVec3::new(x, y, 0.0)),

@@ -449,7 +449,7 @@ pub(crate) fn score_pivots(
         .collect())
 }
 
-/// SSV and GSV of one pivot — the hot loop. The caller guarantees the pivot's x-y window lies
+/// THE INNER LOOP of voxel matching: SSV and GSV of one pivot. The caller guarantees the pivot's x-y window lies
 /// inside the grid, so the `side` bits of every row window belong to that row, and that `sums`
 /// is the window of the pivot's rows whenever `plan` has boxes. Layers above or below the grid
 /// need no test: their bit offsets and table indices are past the end (or wrapped below zero)
