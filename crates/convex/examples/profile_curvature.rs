@@ -1,4 +1,7 @@
-//! Temporary profiling driver (callgrind): bench terrain, one compute_curvature call.
+//! Profiling driver for `compute_curvature` on the bench terrain (103 041 points at 1 cm, default
+//! parameters), e.g. `RAYON_NUM_THREADS=1 valgrind --tool=callgrind
+//! target/release/examples/profile_curvature 1`. Arguments: repetitions (prints the best wall
+//! time) and an optional output file with one line per point, to diff results between builds.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 use glam::{DVec2, DVec3};
 use gtd_convex::{compute_curvature, CurvatureParams, SurfaceClass};
@@ -38,12 +41,24 @@ fn main() {
         out = compute_curvature(&points, &params).unwrap();
         best = best.min(t.elapsed().as_secs_f64());
     }
-    let peaks = out.iter().filter(|c| c.class == SurfaceClass::ConvexPeak).count();
-    eprintln!("{} points, {peaks} peaks, best {:.2} ms", points.len(), best * 1e3);
+    let peaks = out
+        .iter()
+        .filter(|c| c.class == SurfaceClass::ConvexPeak)
+        .count();
+    eprintln!(
+        "{} points, {peaks} peaks, best {:.2} ms",
+        points.len(),
+        best * 1e3
+    );
     if let Some(path) = std::env::args().nth(2) {
         let mut f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
         for c in &out {
-            writeln!(f, "{:?} {} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}", c.class, c.neighbors, c.k1, c.k2, c.normal.x, c.normal.y, c.normal.z).unwrap();
+            writeln!(
+                f,
+                "{:?} {} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
+                c.class, c.neighbors, c.k1, c.k2, c.normal.x, c.normal.y, c.normal.z
+            )
+            .unwrap();
         }
     }
 }

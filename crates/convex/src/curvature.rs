@@ -1,11 +1,11 @@
 //! Stage 8: normals, signed principal curvatures and convex-peak classification.
 
 use glam::DVec3;
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
 use crate::eigen::symmetric_eigen3;
-use crate::{build_tree, validate_points, ConvexError};
+use crate::grid::Grid;
+use crate::{validate_points, ConvexError};
 
 /// Unknowns of the quadric h = a·u² + b·u·v + c·v² + d·u + e·v + f.
 const QUADRIC_UNKNOWNS: usize = 6;
@@ -140,7 +140,7 @@ impl PointCurvature {
 /// peaks (SPEC stage 8, thesis Sec. 3.2.6, Listing 3.2).
 ///
 /// `points` must be in the terrain frame (z up = sky). For each point:
-/// 1. neighbours within `params.radius` (inclusive) from a k-d tree;
+/// 1. all neighbours within `params.radius` (inclusive), from a uniform grid (see `grid.rs`);
 /// 2. normal = eigenvector of the smallest eigenvalue of the neighbourhood covariance, oriented to
 ///    +z_T (not toward the map origin, which loses every convex point facing away from it — the
 ///    defect of the thesis's Fig. 4-8c and A2-2);
@@ -151,7 +151,8 @@ impl PointCurvature {
 /// 5. convex peak ⇔ K > `k_min`, k2 > 0 (hence k1 > 0) and n_z > 0.
 ///
 /// The output has one entry per input point, in input order; it is bit-identical for any rayon
-/// thread count (each point is computed independently and the k-d tree is built serially).
+/// thread count (each point is computed independently, and the grid — hence the order in which
+/// neighbours are summed — is built serially and depends only on the input).
 ///
 /// # Errors
 /// [`ConvexError::InvalidParameter`] for a radius that is not finite and positive or a negative /
@@ -189,28 +190,42 @@ pub fn compute_curvature(
     if points.is_empty() {
         return Ok(Vec::new());
     }
-    let tree = build_tree("points", points)?;
+    if u32::try_from(points.len()).is_err() {
+        return Err(ConvexError::TooManyPoints {
+            field: "points",
+            len: points.len(),
+            max: u32::MAX as usize,
+        });
+    }
+    let grid = Grid::new(points, params.radius);
     let estimator = Estimator {
-        points,
-        tree: &tree,
+        grid: &grid,
         radius: params.radius,
         radius_squared: params.radius * params.radius,
         min_neighbors: params.min_neighbors.max(QUADRIC_UNKNOWNS),
         k_min: params.k_min,
     };
-    Ok(points
+    // Points are processed in grid order, so that consecutive queries scan the same memory, and
+    // then put back into input order.
+    let in_grid_order: Vec<PointCurvature> = grid
+        .sorted()
         .par_iter()
-        .map_init(
-            || Vec::with_capacity(512),
-            |offsets, &point| estimator.estimate(point, offsets),
-        )
-        .collect())
+        .map_init(Offsets::default, |offsets, &point| {
+            estimator.estimate(point, offsets)
+        })
+        .collect();
+    let mut curvature = vec![PointCurvature::unclassified(0); points.len()];
+    for (&index, result) in grid.order().iter().zip(in_grid_order) {
+        if let Some(slot) = curvature.get_mut(index as usize) {
+            *slot = result;
+        }
+    }
+    Ok(curvature)
 }
 
 /// Shared, read-only state of one `compute_curvature` call.
 struct Estimator<'a> {
-    points: &'a [DVec3],
-    tree: &'a ImmutableKdTree<f64, 3>,
+    grid: &'a Grid,
     radius: f64,
     radius_squared: f64,
     min_neighbors: usize,
@@ -219,23 +234,14 @@ struct Estimator<'a> {
 
 impl Estimator<'_> {
     /// Curvature of one point; `offsets` is a reusable per-thread buffer.
-    fn estimate(&self, point: DVec3, offsets: &mut Vec<DVec3>) -> PointCurvature {
+    fn estimate(&self, point: DVec3, offsets: &mut Offsets) -> PointCurvature {
         // Offsets from the query point in units of the radius: every component lies in [-1, 1],
         // which keeps the covariance and the quadric normal equations well scaled, and lets the
         // covariance be accumulated in one pass without cancellation.
         let inv_radius = 1.0 / self.radius;
-        offsets.clear();
-        self.tree
-            .query(&point.to_array())
-            .within::<SquaredEuclidean<f64>>(self.radius_squared)
-            .unsorted()
-            .visit(|found| {
-                if let Some(&q) = self.points.get(found.item as usize) {
-                    offsets.push((q - point) * inv_radius);
-                }
-            });
-        let count = u32::try_from(offsets.len()).unwrap_or(u32::MAX);
-        if offsets.len() < self.min_neighbors {
+        offsets.gather(self.grid, point, self.radius_squared, inv_radius);
+        let count = u32::try_from(offsets.len).unwrap_or(u32::MAX);
+        if offsets.len < self.min_neighbors {
             return PointCurvature::unclassified(count);
         }
         let Some(normal) = pca_normal(offsets) else {
@@ -270,24 +276,132 @@ impl Estimator<'_> {
     }
 }
 
+/// Independent running sums per moment (see [`lane_sums`]). Two lanes let the compiler pack
+/// the PCA moments two per SSE2 register; for the quadric it packs only part of the work (1 and 2
+/// lanes measured the same there).
+const LANES: usize = 2;
+
+/// The neighbour offsets of one point in units of the radius, as structure of arrays, zero-padded
+/// to a multiple of [`LANES`] (a zero offset adds exactly nothing to any moment sum). A reusable,
+/// per-thread buffer.
+#[derive(Default)]
+struct Offsets {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    /// Number of neighbours; entries `len..` up to the next multiple of LANES are zero.
+    len: usize,
+}
+
+impl Offsets {
+    /// Collects every point within `radius_squared` of `point` (the point itself included) as
+    /// `(q − point)·inv_radius`.
+    fn gather(&mut self, grid: &Grid, point: DVec3, radius_squared: f64, inv_radius: f64) {
+        let mut candidates = 0;
+        grid.for_each_candidate_run(point, |slots| candidates += slots.len());
+        let capacity = candidates + LANES;
+        if self.x.len() < capacity {
+            self.x.resize(capacity, 0.0);
+            self.y.resize(capacity, 0.0);
+            self.z.resize(capacity, 0.0);
+        }
+        let (xs, ys, zs) = (&mut self.x, &mut self.y, &mut self.z);
+        let mut len = 0;
+        // Hot loop 1 of 2 (`lane_sums` is the other). Branch-free compaction: every
+        // candidate is written, and kept by advancing `len` only if it lies within the radius;
+        // the test is too unpredictable (about half the candidates pass) for a branch.
+        let sorted = grid.sorted();
+        grid.for_each_candidate_run(point, |slots| {
+            for &q in sorted.get(slots).unwrap_or_default() {
+                let offset = q - point;
+                let scaled = offset * inv_radius;
+                if let (Some(x), Some(y), Some(z)) =
+                    (xs.get_mut(len), ys.get_mut(len), zs.get_mut(len))
+                {
+                    (*x, *y, *z) = (scaled.x, scaled.y, scaled.z);
+                }
+                len += usize::from(offset.length_squared() <= radius_squared);
+            }
+        });
+        let padded = len.next_multiple_of(LANES);
+        for buffer in [&mut self.x, &mut self.y, &mut self.z] {
+            if let Some(tail) = buffer.get_mut(len..padded) {
+                tail.fill(0.0);
+            }
+        }
+        self.len = len;
+    }
+
+    /// The x, y and z buffers up to the last padded lane.
+    fn padded(&self) -> (&[f64], &[f64], &[f64]) {
+        let end = self.len.next_multiple_of(LANES);
+        (
+            &self.x[..end.min(self.x.len())],
+            &self.y[..end.min(self.y.len())],
+            &self.z[..end.min(self.z.len())],
+        )
+    }
+
+    /// Replaces every offset by its coordinates (u, v, h) in the frame (`axis_u`, `axis_v`,
+    /// `axis_h`). Padding stays zero.
+    fn project(&mut self, axis_u: DVec3, axis_v: DVec3, axis_h: DVec3) {
+        let end = self.len.next_multiple_of(LANES);
+        for ((x, y), z) in self
+            .x
+            .iter_mut()
+            .zip(&mut self.y)
+            .zip(&mut self.z)
+            .take(end)
+        {
+            let offset = DVec3::new(*x, *y, *z);
+            (*x, *y, *z) = (offset.dot(axis_u), offset.dot(axis_v), offset.dot(axis_h));
+        }
+    }
+}
+
+/// Sums of `terms(x, y, z)` over all offsets, `N` sums at once.
+///
+/// Hot loop 2 of 2 (the neighbour gather is the other): every moment sum of the PCA and of the
+/// quadric runs here. Neighbour i is summed into lane i mod LANES and the lanes are added at the
+/// end: the lanes are independent and do identical work, which suits SIMD, and the fixed
+/// assignment keeps the summation order — hence the result — deterministic. Keep `N` small
+/// (≤ ~11) so that the running sums stay in the 16 SSE registers: one pass over all 20 quadric
+/// sums spilled them to the stack and was measurably slower than two passes.
+fn lane_sums<const N: usize>(
+    (xs, ys, zs): (&[f64], &[f64], &[f64]),
+    terms: impl Fn(f64, f64, f64) -> [f64; N],
+) -> [f64; N] {
+    let mut sums = [[0.0f64; LANES]; N];
+    let chunks = xs
+        .chunks_exact(LANES)
+        .zip(ys.chunks_exact(LANES))
+        .zip(zs.chunks_exact(LANES));
+    for ((x, y), z) in chunks {
+        for lane in 0..LANES {
+            let values = terms(x[lane], y[lane], z[lane]);
+            for (sum, value) in sums.iter_mut().zip(values) {
+                sum[lane] += value;
+            }
+        }
+    }
+    sums.map(|lanes| lanes.iter().fold(0.0, |total, &lane| total + lane))
+}
+
 /// Least-squares quadric ĥ = a·u² + b·u·v + c·v² + d·u + e·v + f of the offsets' heights along
 /// `normal` in the tangent frame; `None` if the normal equations are singular.
 fn fit_quadric(
-    offsets: &[DVec3],
+    offsets: &mut Offsets,
     tangent_u: DVec3,
     tangent_v: DVec3,
     normal: DVec3,
 ) -> Option<[f64; QUADRIC_UNKNOWNS]> {
-    // The 6×6 normal matrix only holds 15 distinct monomial sums (u^i·v^j, i + j ≤ 4) and the
-    // right-hand side 6 more (h·u^i·v^j, i + j ≤ 2): 21 accumulations per neighbour instead of 27.
-    let mut m = [0.0f64; 15];
-    let mut r = [0.0f64; 6];
-    for offset in offsets {
-        let u = offset.dot(tangent_u);
-        let v = offset.dot(tangent_v);
-        let h = offset.dot(normal);
+    // The 6×6 normal matrix only holds 15 distinct monomial sums (u^i·v^j, i + j ≤ 4; the one of
+    // degree 0 is the count) and the right-hand side 6 more (h·u^i·v^j, i + j ≤ 2). They are
+    // summed in two passes of 9 and 11 sums, so that each pass keeps its sums in registers.
+    offsets.project(tangent_u, tangent_v, normal);
+    let [u4, u3v, u2v2, uv3, v4, u3, u2v, uv2, v3] = lane_sums(offsets.padded(), |u, v, _| {
         let (uu, uv, vv) = (u * u, u * v, v * v);
-        let terms = [
+        [
             uu * uu,
             uu * uv,
             uu * vv,
@@ -297,21 +411,14 @@ fn fit_quadric(
             uu * v,
             u * vv,
             v * vv,
-            uu,
-            uv,
-            vv,
-            u,
-            v,
-            1.0,
-        ];
-        for (sum, term) in m.iter_mut().zip(terms) {
-            *sum += term;
-        }
-        for (sum, term) in r.iter_mut().zip([uu, uv, vv, u, v, 1.0]) {
-            *sum += h * term;
-        }
-    }
-    let [u4, u3v, u2v2, uv3, v4, u3, u2v, uv2, v3, u2, uv, v2, u1, v1, n] = m;
+        ]
+    });
+    let [u2, uv, v2, u1, v1, hu2, huv, hv2, hu, hv, h] = lane_sums(offsets.padded(), |u, v, h| {
+        let (uu, uv, vv) = (u * u, u * v, v * v);
+        [uu, uv, vv, u, v, h * uu, h * uv, h * vv, h * u, h * v, h]
+    });
+    let n = offsets.len as f64;
+    let r = [hu2, huv, hv2, hu, hv, h];
     // Rows/columns in the order of the unknowns (a, b, c, d, e, f) ↔ (u², uv, v², u, v, 1).
     let normal_matrix = [
         [u4, u3v, u2v2, u3, u2v, u2],
@@ -326,24 +433,17 @@ fn fit_quadric(
 
 /// Unit normal of a neighbourhood by PCA, oriented to the sky (+z); `None` when the
 /// neighbourhood is collinear or a single point.
-fn pca_normal(offsets: &[DVec3]) -> Option<DVec3> {
-    if offsets.is_empty() {
+fn pca_normal(offsets: &Offsets) -> Option<DVec3> {
+    if offsets.len == 0 {
         return None;
     }
     // One pass over raw moments: the offsets are relative to the query point and bounded by 1,
     // so E[x·xᵀ] − E[x]·E[x]ᵀ loses nothing noticeable to cancellation.
-    let mut sum = DVec3::ZERO;
-    let (mut xx, mut xy, mut xz, mut yy, mut yz, mut zz) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    for &o in offsets {
-        sum += o;
-        xx += o.x * o.x;
-        xy += o.x * o.y;
-        xz += o.x * o.z;
-        yy += o.y * o.y;
-        yz += o.y * o.z;
-        zz += o.z * o.z;
-    }
-    let count = offsets.len() as f64;
+    let [sx, sy, sz, xx, xy, xz, yy, yz, zz] = lane_sums(offsets.padded(), |x, y, z| {
+        [x, y, z, x * x, x * y, x * z, y * y, y * z, z * z]
+    });
+    let sum = DVec3::new(sx, sy, sz);
+    let count = offsets.len as f64;
     let mean = sum / count;
     let covariance = [
         [

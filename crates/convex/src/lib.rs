@@ -5,7 +5,7 @@
 //! and Sec. 3.2.6.2 ("Intersection Criterion", Listing 3.3), as fixed by SPEC stages 8–9:
 //!
 //! * [`compute_curvature`] — per point of a terrain-frame cloud: neighbours within a radius
-//!   (k-d tree), normal by local PCA oriented to the sky (+z_T), least-squares quadric in the
+//!   (uniform grid), normal by local PCA oriented to the sky (+z_T), least-squares quadric in the
 //!   tangent frame, signed principal curvatures k1 ≥ k2 and a [`SurfaceClass`]. A convex peak is
 //!   an elliptic point (K = k1·k2 > K_min, Eq. 3-19) bending away from its outward normal, with
 //!   n_z > 0. Signing the curvatures and orienting normals to +z_T (instead of unsigned
@@ -47,6 +47,7 @@
 
 mod curvature;
 mod eigen;
+mod grid;
 mod targets;
 
 pub use curvature::{compute_curvature, CurvatureParams, PointCurvature, SurfaceClass};
@@ -106,7 +107,7 @@ pub enum ConvexError {
         /// Length of the indexed inputs.
         len: usize,
     },
-    /// More points than the k-d tree's `u32` item indices can address.
+    /// More points than the `u32` point indices of the neighbour searches can address.
     #[error("`{field}` has {len} points, more than the supported {max}")]
     TooManyPoints {
         /// Name of the input.
