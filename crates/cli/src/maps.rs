@@ -316,6 +316,8 @@ pub fn report_json(m: &MapInputs) -> Value {
         "graspable": graspable,
         "curvature": {
             "ran": d.curvature.is_some(),
+            "scope": format!("{:?}", c.curvature.scope).to_lowercase(),
+            "evaluated_points": d.curvature_evaluated,
             "peaks": d.peak_count(),
             "combined": d.combined.len(),
             "targets": d.targets.len(),

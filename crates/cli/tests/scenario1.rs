@@ -67,10 +67,10 @@ fn top_gp(shape: &Shape, v: &[Voxel], dz: f64) -> f64 {
 fn thesis_expectations_for_the_primitive_shapes() {
     let (scene, d) = run();
     let top = |name: &str| {
-        let (shape, v) = voxels_of(&scene, &d, name);
+        let (shape, v) = voxels_of(scene, d, name);
         top_gp(&shape, &v, 0.02)
     };
-    let all = |name: &str| max_gp(voxels_of(&scene, &d, name).1.iter());
+    let all = |name: &str| max_gp(voxels_of(scene, d, name).1.iter());
     for o in scene.objects() {
         println!(
             "{:<16} max G_P {:.3}  top (2 cm) G_P {:.3}",
@@ -104,7 +104,7 @@ fn thesis_expectations_for_the_primitive_shapes() {
     }
     // Met: the large capsule (crest from y = −0.15 to +0.15, caps beyond) has its crest maxima
     // towards both ends, not in the middle.
-    let (shape, v) = voxels_of(&scene, &d, "half-capsule-1");
+    let (shape, v) = voxels_of(scene, d, "half-capsule-1");
     let crest: Vec<&Voxel> = v
         .iter()
         .filter(|v| v.p.z >= shape.bounds().1.z - 0.02)

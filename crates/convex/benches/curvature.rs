@@ -9,7 +9,8 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::{DVec2, DVec3};
 use gtd_convex::{
-    cluster_targets, combined_points, compute_curvature, peak_positions, CurvatureParams,
+    cluster_targets, combined_points, compute_curvature, compute_curvature_at, peak_positions,
+    points_near, CurvatureParams,
 };
 
 fn terrain() -> Vec<DVec3> {
@@ -50,6 +51,17 @@ fn bench(c: &mut Criterion) {
         .map(|p| if p.z > 0.005 { 0.9 } else { 0.0 })
         .collect();
     let ground: Vec<bool> = points.iter().map(|p| p.z <= 0.005).collect();
+    // The restricted path: curvature only within the combined-criterion distance of the
+    // graspable points.
+    let graspable: Vec<DVec3> = points.iter().copied().filter(|p| p.z > 0.005).collect();
+    group.bench_function("points_near", |b| {
+        b.iter(|| points_near(&points, black_box(&graspable), 0.015).unwrap())
+    });
+    let queries = points_near(&points, &graspable, 0.015).unwrap();
+    group.bench_function(
+        format!("compute_curvature_at_{}_points", queries.len()),
+        |b| b.iter(|| compute_curvature_at(black_box(&points), &queries, &params).unwrap()),
+    );
     group.bench_function("combined_points", |b| {
         b.iter(|| {
             combined_points(&points, &scores, &ground, black_box(&peaks), 0.8, 0.015).unwrap()

@@ -2,9 +2,14 @@
 //! parameters), e.g. `RAYON_NUM_THREADS=1 valgrind --tool=callgrind
 //! target/release/examples/profile_curvature 1`. Arguments: repetitions (prints the best wall
 //! time) and an optional output file with one line per point, to diff results between builds.
+//! With `GTD_PROFILE_NEAR=1` it times the pipeline's restricted path instead: `points_near` of
+//! the bench's "graspable" points (z > 5 mm) within 0.015 m, then `compute_curvature_at` there
+//! (the output file then has one line per evaluated point).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 use glam::{DVec2, DVec3};
-use gtd_convex::{compute_curvature, CurvatureParams, SurfaceClass};
+use gtd_convex::{
+    compute_curvature, compute_curvature_at, points_near, CurvatureParams, SurfaceClass,
+};
 use std::io::Write;
 
 fn terrain() -> Vec<DVec3> {
@@ -36,9 +41,16 @@ fn main() {
     let params = CurvatureParams::default();
     let mut best = f64::INFINITY;
     let mut out = Vec::new();
+    let near = std::env::var_os("GTD_PROFILE_NEAR").is_some();
+    let graspable: Vec<DVec3> = points.iter().copied().filter(|p| p.z > 0.005).collect();
     for _ in 0..reps {
         let t = std::time::Instant::now();
-        out = compute_curvature(&points, &params).unwrap();
+        out = if near {
+            let queries = points_near(&points, &graspable, 0.015).unwrap();
+            compute_curvature_at(&points, &queries, &params).unwrap()
+        } else {
+            compute_curvature(&points, &params).unwrap()
+        };
         best = best.min(t.elapsed().as_secs_f64());
     }
     let peaks = out
@@ -46,8 +58,8 @@ fn main() {
         .filter(|c| c.class == SurfaceClass::ConvexPeak)
         .count();
     eprintln!(
-        "{} points, {peaks} peaks, best {:.2} ms",
-        points.len(),
+        "{} points evaluated, {peaks} peaks, best {:.2} ms",
+        out.len(),
         best * 1e3
     );
     if let Some(path) = std::env::args().nth(2) {

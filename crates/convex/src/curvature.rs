@@ -185,10 +185,77 @@ pub fn compute_curvature(
     points: &[DVec3],
     params: &CurvatureParams,
 ) -> Result<Vec<PointCurvature>, ConvexError> {
+    curvature_of(points, Selection::All, params)
+}
+
+/// Like [`compute_curvature`], but evaluates only the points `points[q]` for `q` in `queries`,
+/// returning one entry per query in the order given (duplicates allowed).
+///
+/// Neighbours are still taken from *all* of `points`, through the same grid, radius test and
+/// summation order, so each entry is bit-identical to `compute_curvature(points, params)?[q]`;
+/// only the per-point work (the bulk of the cost) is restricted. Deterministic for any rayon
+/// thread count. The pipeline uses it with [`crate::points_near`] to estimate curvature only
+/// near graspable voxels.
+///
+/// # Errors
+/// Everything [`compute_curvature`] reports, and [`ConvexError::IndexOutOfRange`] (field
+/// `queries`) for a query index ≥ `points.len()`.
+///
+/// # Example
+/// ```rust
+/// use glam::DVec3;
+/// use gtd_convex::{compute_curvature, compute_curvature_at, CurvatureParams};
+///
+/// // A dome of radius 0.5 m sampled on a 1 cm grid; evaluate its top and one corner only.
+/// let mut points = Vec::new();
+/// for i in -15..=15 {
+///     for j in -15..=15 {
+///         let (x, y) = (i as f64 * 0.01, j as f64 * 0.01);
+///         points.push(DVec3::new(x, y, (0.25 - x * x - y * y).sqrt()));
+///     }
+/// }
+/// let params = CurvatureParams { radius: 0.05, ..CurvatureParams::default() };
+/// let queries = [points.len() / 2, 0];
+/// let some = compute_curvature_at(&points, &queries, &params)?;
+/// let all = compute_curvature(&points, &params)?;
+/// assert!(some[0].is_peak());
+/// assert_eq!(some[0].k1.to_bits(), all[queries[0]].k1.to_bits());
+/// assert_eq!(some[1].neighbors, all[0].neighbors);
+/// # Ok::<(), gtd_convex::ConvexError>(())
+/// ```
+pub fn compute_curvature_at(
+    points: &[DVec3],
+    queries: &[usize],
+    params: &CurvatureParams,
+) -> Result<Vec<PointCurvature>, ConvexError> {
+    curvature_of(points, Selection::Only(queries), params)
+}
+
+/// The points a curvature call evaluates.
+#[derive(Clone, Copy)]
+enum Selection<'a> {
+    /// Every point, output in input order.
+    All,
+    /// `points[q]` for each `q`, output in the order of the slice.
+    Only(&'a [usize]),
+}
+
+/// The one implementation behind [`compute_curvature`] and [`compute_curvature_at`].
+fn curvature_of(
+    points: &[DVec3],
+    selection: Selection<'_>,
+    params: &CurvatureParams,
+) -> Result<Vec<PointCurvature>, ConvexError> {
     params.validate()?;
     validate_points("points", points)?;
-    if points.is_empty() {
-        return Ok(Vec::new());
+    if let Selection::Only(queries) = selection {
+        if let Some(&index) = queries.iter().find(|&&q| q >= points.len()) {
+            return Err(ConvexError::IndexOutOfRange {
+                field: "queries",
+                index,
+                len: points.len(),
+            });
+        }
     }
     if u32::try_from(points.len()).is_err() {
         return Err(ConvexError::TooManyPoints {
@@ -196,6 +263,11 @@ pub fn compute_curvature(
             len: points.len(),
             max: u32::MAX as usize,
         });
+    }
+    // (No points implies no valid queries.)
+    let nothing_asked = matches!(selection, Selection::Only(queries) if queries.is_empty());
+    if points.is_empty() || nothing_asked {
+        return Ok(Vec::new());
     }
     let grid = Grid::new(points, params.radius);
     let estimator = Estimator {
@@ -206,24 +278,57 @@ pub fn compute_curvature(
         k_min: params.k_min,
     };
     // Points are processed in grid order, so that consecutive queries scan the same memory, and
-    // then put back into input order.
-    let in_grid_order: Vec<PointCurvature> = grid
-        .sorted()
-        .par_iter()
-        .map_init(Offsets::default, |offsets, &point| {
-            estimator.estimate(point, offsets)
-        })
-        .collect();
-    let mut curvature = vec![PointCurvature::unclassified(0); points.len()];
-    for (&index, result) in grid.order().iter().zip(in_grid_order) {
-        if let Some(slot) = curvature.get_mut(index as usize) {
+    // then put back into output order. The result of a point depends only on its position and
+    // the grid, so which other points are evaluated changes nothing.
+    match selection {
+        Selection::All => {
+            let in_grid_order = estimator.estimate_each(grid.sorted().par_iter().copied());
+            let destinations = grid.order().iter().map(|&index| index as usize);
+            Ok(scatter(in_grid_order, destinations, points.len()))
+        }
+        Selection::Only(queries) => {
+            let mut slot_of = vec![0u32; points.len()];
+            for (slot, &index) in (0u32..).zip(grid.order()) {
+                if let Some(entry) = slot_of.get_mut(index as usize) {
+                    *entry = slot;
+                }
+            }
+            // (slot, position in `queries`): all pairs distinct, so the order is deterministic.
+            let mut jobs: Vec<(u32, usize)> = queries
+                .iter()
+                .enumerate()
+                .map(|(at, &q)| (slot_of.get(q).copied().unwrap_or(0), at))
+                .collect();
+            jobs.sort_unstable();
+            let sorted = grid.sorted();
+            let in_grid_order =
+                estimator
+                    .estimate_each(jobs.par_iter().map(|&(slot, _)| {
+                        sorted.get(slot as usize).copied().unwrap_or(DVec3::NAN)
+                    }));
+            let destinations = jobs.iter().map(|&(_, at)| at);
+            Ok(scatter(in_grid_order, destinations, queries.len()))
+        }
+    }
+}
+
+/// Puts `results[i]` at `destinations[i]` of an output of length `len`; `destinations` is a
+/// permutation of `0..len`.
+fn scatter(
+    results: Vec<PointCurvature>,
+    destinations: impl Iterator<Item = usize>,
+    len: usize,
+) -> Vec<PointCurvature> {
+    let mut output = vec![PointCurvature::unclassified(0); len];
+    for (destination, result) in destinations.zip(results) {
+        if let Some(slot) = output.get_mut(destination) {
             *slot = result;
         }
     }
-    Ok(curvature)
+    output
 }
 
-/// Shared, read-only state of one `compute_curvature` call.
+/// Shared, read-only state of one curvature call.
 struct Estimator<'a> {
     grid: &'a Grid,
     radius: f64,
@@ -233,6 +338,19 @@ struct Estimator<'a> {
 }
 
 impl Estimator<'_> {
+    /// Curvature at each of `positions`, in the same order, in parallel (an ordered collect:
+    /// deterministic for any thread count).
+    fn estimate_each(
+        &self,
+        positions: impl IndexedParallelIterator<Item = DVec3>,
+    ) -> Vec<PointCurvature> {
+        positions
+            .map_init(Offsets::default, |offsets, point| {
+                self.estimate(point, offsets)
+            })
+            .collect()
+    }
+
     /// Curvature of one point; `offsets` is a reusable per-thread buffer.
     fn estimate(&self, point: DVec3, offsets: &mut Offsets) -> PointCurvature {
         // Offsets from the query point in units of the radius: every component lies in [-1, 1],

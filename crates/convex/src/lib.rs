@@ -12,6 +12,9 @@
 //!   curvatures and normals flipped toward the map origin) removes the defect of the thesis's
 //!   Fig. 4-8c and A2-2, where every convex point whose normal faced away from the origin was
 //!   lost.
+//! * [`compute_curvature_at`] — the same, bit for bit, at selected points only (neighbours still
+//!   from the whole cloud); with [`points_near`] the pipeline evaluates curvature only near
+//!   graspable voxels.
 //! * [`combined_points`] — pivots with G_P ≥ threshold, not ground, within a distance of a peak.
 //! * [`cluster_targets`] — Euclidean clusters of the combined points, each a [`Target`] with
 //!   centroid, best member and score, sorted best first.
@@ -50,8 +53,10 @@ mod eigen;
 mod grid;
 mod targets;
 
-pub use curvature::{compute_curvature, CurvatureParams, PointCurvature, SurfaceClass};
-pub use targets::{cluster_targets, combined_points, peak_positions, Target};
+pub use curvature::{
+    compute_curvature, compute_curvature_at, CurvatureParams, PointCurvature, SurfaceClass,
+};
+pub use targets::{cluster_targets, combined_points, peak_positions, points_near, Target};
 
 use glam::DVec3;
 use kiddo::ImmutableKdTree;

@@ -4,6 +4,7 @@ use glam::DVec3;
 use kiddo::SquaredEuclidean;
 use rayon::prelude::*;
 
+use crate::grid::Grid;
 use crate::{build_tree, validate_points, ConvexError, PointCurvature};
 
 /// Positions of the points classified as convex peaks, in input order.
@@ -96,6 +97,90 @@ pub fn combined_points(
                     .execute()
                     .distance
                     <= distance_squared
+        })
+        .map(|(index, _)| index)
+        .collect())
+}
+
+/// Smallest radius the neighbour grid of [`points_near`] is built for. The grid needs a positive
+/// radius, and the squared-distance test can accept (by underflow to 0) points up to ~1e-162
+/// apart, so `distance = 0` still finds every point the test accepts.
+const MIN_SEARCH_RADIUS: f64 = 1e-150;
+
+/// Ascending indices of the `points` within `distance` (Euclidean, inclusive: squared distance
+/// ≤ `distance²`) of at least one of the `centres`.
+///
+/// The pipeline uses it to find the points near graspable voxels, and then evaluates curvature
+/// only there with [`crate::compute_curvature_at`]. A uniform grid over the centres (the one of
+/// the curvature stage) answers each point; the result is a set, so it does not depend on the
+/// rayon thread count.
+///
+/// # Errors
+/// [`ConvexError::InvalidParameter`] for a negative / non-finite `distance`;
+/// [`ConvexError::NonFinite`] / [`ConvexError::CoordinateOutOfRange`] for a bad position;
+/// [`ConvexError::TooManyPoints`] beyond `u32::MAX` centres.
+///
+/// # Example
+/// ```rust
+/// use glam::DVec3;
+/// use gtd_convex::points_near;
+///
+/// let points = [DVec3::ZERO, DVec3::new(0.1, 0.0, 0.0), DVec3::new(0.03, 0.04, 0.0)];
+/// let centres = [DVec3::ZERO];
+/// assert_eq!(points_near(&points, &centres, 0.05)?, vec![0, 2]); // |p2| = 0.05 exactly
+/// # Ok::<(), gtd_convex::ConvexError>(())
+/// ```
+pub fn points_near(
+    points: &[DVec3],
+    centres: &[DVec3],
+    distance: f64,
+) -> Result<Vec<usize>, ConvexError> {
+    check_distance("distance", distance)?;
+    validate_points("points", points)?;
+    validate_points("centres", centres)?;
+    if u32::try_from(centres.len()).is_err() {
+        return Err(ConvexError::TooManyPoints {
+            field: "centres",
+            len: centres.len(),
+            max: u32::MAX as usize,
+        });
+    }
+    if centres.is_empty() {
+        return Ok(Vec::new());
+    }
+    let grid = Grid::new(centres, distance.max(MIN_SEARCH_RADIUS));
+    let distance_squared = distance * distance;
+    // Cheap reject of points far from every centre: outside the centres' bounding box grown by
+    // twice the distance (generous, so that the rounding of the exact test below decides every
+    // point near the limit). It also keeps each grid query within a distance of the box, where
+    // the grid's clamped cell lookup is exact.
+    let (low, high) = centres
+        .iter()
+        .fold((DVec3::MAX, DVec3::MIN), |(lo, hi), &c| {
+            (lo.min(c), hi.max(c))
+        });
+    let reach = DVec3::splat(2.0 * distance.max(MIN_SEARCH_RADIUS));
+    let (low, high) = (low - reach, high + reach);
+    let sorted = grid.sorted();
+    Ok(points
+        .par_iter()
+        .enumerate()
+        .filter(|&(_, &point)| {
+            if point.cmplt(low).any() || point.cmpgt(high).any() {
+                return false;
+            }
+            // Stop at the first centre within the distance; the remaining runs are skipped.
+            let mut near = false;
+            grid.for_each_candidate_run(point, |slots| {
+                if !near {
+                    near = sorted
+                        .get(slots)
+                        .unwrap_or_default()
+                        .iter()
+                        .any(|&centre| (centre - point).length_squared() <= distance_squared);
+                }
+            });
+            near
         })
         .map(|(index, _)| index)
         .collect())

@@ -151,6 +151,19 @@ pub enum Criterion {
     Graspability,
 }
 
+/// Where the curvature stage evaluates the surface.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum CurvatureScope {
+    /// Every point of the voxelized surface: the complete Curvature Map.
+    #[default]
+    All,
+    /// Only points within the peak distance of a graspable, non-ground pivot: the targets and
+    /// the combined points are identical to `all` (a peak farther away cannot combine), the map
+    /// shows peaks only there. The real-time presets use it for speed.
+    Candidates,
+}
+
 /// Convex peaks, combined criterion and targets (SPEC stages 8–9).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -169,6 +182,8 @@ pub struct CurvatureConfig {
     pub cluster_tolerance: Option<f64>,
     /// Which points feed the targets.
     pub criterion: Criterion,
+    /// Where curvature is evaluated.
+    pub scope: CurvatureScope,
 }
 
 impl Default for Config {
@@ -240,6 +255,7 @@ impl Default for CurvatureConfig {
             peak_distance: None,
             cluster_tolerance: None,
             criterion: Criterion::Combined,
+            scope: CurvatureScope::All,
         }
     }
 }
@@ -457,5 +473,8 @@ pub fn preset(name: &str) -> Result<Config, PipelineError> {
     c.grid.voxel_size = voxel;
     c.matching.h_add = h_add;
     c.matching.graspability_threshold = threshold;
+    if name.ends_with("-realtime") {
+        c.curvature.scope = CurvatureScope::Candidates;
+    }
     Ok(c)
 }

@@ -34,11 +34,11 @@ mod config;
 mod run;
 
 pub use config::{
-    preset, preset_description, Config, Criterion, CurvatureConfig, GridConfig, GripperConfig,
-    GripperParamsConfig, MaskModelName, MatchingConfig, OrientationConfig, OrientationModeName,
-    PreprocessConfig, PRESET_NAMES,
+    preset, preset_description, Config, Criterion, CurvatureConfig, CurvatureScope, GridConfig,
+    GripperConfig, GripperParamsConfig, MaskModelName, MatchingConfig, OrientationConfig,
+    OrientationModeName, PreprocessConfig, PRESET_NAMES,
 };
-pub use run::{Detection, Pipeline, StageTime, TargetReport};
+pub use run::{Detection, Pipeline, StageTime, TargetReport, NOT_EVALUATED};
 
 /// Errors of the pipeline: a bad parameter, or a stage that refused its input.
 #[derive(Debug, thiserror::Error)]

@@ -9,8 +9,17 @@ use gtd_matcher::{MatchParams, PivotScore};
 use gtd_plane::{FrameDiagnostics, OrientationMode, OrientationPolicy, TerrainFrame};
 use gtd_voxel::VoxelGrid;
 
-use crate::config::{Config, Criterion, MaskModelName, OrientationModeName};
+use crate::config::{Config, Criterion, CurvatureScope, MaskModelName, OrientationModeName};
 use crate::{stage_error, PipelineError};
+
+/// Curvature of a point the `candidates` scope did not evaluate: unclassified, no neighbours.
+pub const NOT_EVALUATED: PointCurvature = PointCurvature {
+    normal: DVec3::NAN,
+    k1: f64::NAN,
+    k2: f64::NAN,
+    class: SurfaceClass::Unclassified,
+    neighbors: 0,
+};
 
 /// Wall time of one stage.
 #[derive(Debug, Clone, PartialEq)]
@@ -67,8 +76,11 @@ pub struct Detection {
     pub scores: Vec<PivotScore>,
     /// Per pivot: terrain-frame z of the voxel centre below the ground threshold.
     pub ground: Vec<bool>,
-    /// Per point of `surface_cloud`, when the curvature stage ran.
+    /// Per point of `surface_cloud`, when the curvature stage ran (points outside the
+    /// evaluated scope are [`NOT_EVALUATED`]).
     pub curvature: Option<Vec<PointCurvature>>,
+    /// Points of `surface_cloud` where curvature was evaluated (with at least one neighbour).
+    pub curvature_evaluated: usize,
     /// Pivot indices that passed the combined criterion (SPEC stage 9).
     pub combined: Vec<usize>,
     /// Ranked targets, best first.
@@ -280,6 +292,7 @@ impl Pipeline {
             scores,
             ground,
             curvature: None,
+            curvature_evaluated: 0,
             combined: Vec::new(),
             targets: Vec::new(),
             timings: Vec::new(),
@@ -301,12 +314,38 @@ impl Pipeline {
             min_neighbors: c.curvature.min_neighbors,
             k_min: c.curvature.k_min,
         };
-        let curvature = gtd_convex::compute_curvature(&d.surface_cloud, &params)
-            .map_err(|e| stage_error("curvature")(&e))?;
-        clock.lap("curvature");
-
         let pivots: Vec<DVec3> = d.scores.iter().map(|s| d.grid.centre(s.index)).collect();
         let gp: Vec<f64> = d.scores.iter().map(|s| s.graspability).collect();
+        let threshold = c.matching.graspability_threshold;
+        let distance = c.curvature.peak_distance.unwrap_or(1.5 * cs);
+        let curvature = match c.curvature.scope {
+            CurvatureScope::All => gtd_convex::compute_curvature(&d.surface_cloud, &params),
+            CurvatureScope::Candidates => {
+                // A peak farther than `distance` from every graspable pivot cannot combine:
+                // evaluate only the surface near those pivots.
+                let graspable: Vec<DVec3> = (0..gp.len())
+                    .filter(|&i| gp[i] >= threshold && !d.ground[i])
+                    .map(|i| pivots[i])
+                    .collect();
+                gtd_convex::points_near(&d.surface_cloud, &graspable, distance).and_then(
+                    |queries| {
+                        let at =
+                            gtd_convex::compute_curvature_at(&d.surface_cloud, &queries, &params)?;
+                        let mut full = vec![NOT_EVALUATED; d.surface_cloud.len()];
+                        for (q, k) in queries.iter().zip(at) {
+                            if let Some(slot) = full.get_mut(*q) {
+                                *slot = k;
+                            }
+                        }
+                        Ok(full)
+                    },
+                )
+            }
+        }
+        .map_err(|e| stage_error("curvature")(&e))?;
+        d.curvature_evaluated = curvature.iter().filter(|k| k.neighbors > 0).count();
+        clock.lap("curvature");
+
         let peaks: Vec<DVec3> = d
             .surface_cloud
             .iter()
@@ -314,8 +353,6 @@ impl Pipeline {
             .filter(|(_, k)| k.class == SurfaceClass::ConvexPeak)
             .map(|(p, _)| *p)
             .collect();
-        let threshold = c.matching.graspability_threshold;
-        let distance = c.curvature.peak_distance.unwrap_or(1.5 * cs);
         d.combined =
             gtd_convex::combined_points(&pivots, &gp, &d.ground, &peaks, threshold, distance)
                 .map_err(|e| stage_error("combined criterion")(&e))?;

@@ -194,3 +194,34 @@ fn flat_ground_is_flagged_and_domes_score() {
         ]
     );
 }
+
+#[test]
+fn candidate_scope_gives_the_same_targets_as_the_full_curvature_map() {
+    let cloud = terrain(11);
+    let mut all = preset("scenario4-prescan").unwrap();
+    all.curvature.radius = 0.05;
+    all.matching.ground_threshold = -1.0;
+    let mut near = all.clone();
+    near.curvature.scope = gtd_pipeline::CurvatureScope::Candidates;
+    let a = run(all, &cloud);
+    let b = run(near, &cloud);
+    assert!(!a.targets.is_empty());
+    assert_eq!(a.combined, b.combined);
+    assert_eq!(a.targets, b.targets);
+    assert!(b.curvature_evaluated < a.curvature_evaluated);
+    // Where the candidate scope evaluated, it agrees with the full map bit for bit.
+    for (x, y) in a
+        .curvature
+        .as_ref()
+        .unwrap()
+        .iter()
+        .zip(b.curvature.as_ref().unwrap())
+    {
+        if y.neighbors > 0 {
+            assert_eq!(
+                (x.k1.to_bits(), x.k2.to_bits(), x.class),
+                (y.k1.to_bits(), y.k2.to_bits(), y.class)
+            );
+        }
+    }
+}

@@ -3,7 +3,8 @@
 
 use glam::{DMat3, DQuat, DVec3};
 use gtd_plane::{
-    fit_plane, terrain_frame, AxisRule, OrientationMode, OrientationPolicy, OrientationRule, TerrainFrame,
+    fit_plane, terrain_frame, AxisRule, OrientationMode, OrientationPolicy, OrientationRule,
+    TerrainFrame,
 };
 use proptest::prelude::*;
 
@@ -348,7 +349,9 @@ fn up_hint_maps_keep_the_input_x_axis() {
     for i in 0..40 {
         for j in 0..40 {
             let (x, y) = (f64::from(i) * 0.05 - 0.5, f64::from(j) * 0.05 - 1.2);
-            let bump = (0.04 - (x - 0.3).powi(2) - (y + 0.4).powi(2)).max(0.0).sqrt();
+            let bump = (0.04 - (x - 0.3).powi(2) - (y + 0.4).powi(2))
+                .max(0.0)
+                .sqrt();
             cloud.push(DVec3::new(x, y, bump));
         }
     }
