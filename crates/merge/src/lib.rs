@@ -335,9 +335,20 @@ pub fn retain_finite(points: &mut Vec<DVec3>) -> usize {
 const FRACTION_BITS: i32 = 52;
 /// Largest number of leaves a grid may have (leaf keys are `u64` linear indices).
 const MAX_LEAVES: u64 = 1 << 63;
-/// Width of the leaf-key digit that partitions the points into buckets before the per-bucket
-/// sort: 2^11 buckets keep the scatter's write streams and the typical bucket in cache.
-const BUCKET_BITS: u32 = 11;
+/// Fewest and most bits of the leaf-key digit that partitions the points into buckets (the top
+/// bits of the key): 2^11 … 2^12 buckets keep the per-chunk scatter in cache while each chunk's
+/// piece of a bucket stays long enough to read efficiently. Within these limits the digit is as
+/// narrow as lets the rest of the key, the offset inside the bucket, fit [`COUNTING_BITS`].
+const MIN_BUCKET_BITS: u32 = 11;
+/// See [`MIN_BUCKET_BITS`].
+const MAX_BUCKET_BITS: u32 = 12;
+/// Bucket key offsets up to this many bits are grouped by one in-cache counting pass (≤ 2^12
+/// counters); wider offsets (very fine leaves over large clouds) fall back to a comparison sort
+/// of the bucket.
+const COUNTING_BITS: u32 = 12;
+/// Points per chunk of the key and scatter passes. A constant, so the chunking (and with it
+/// every intermediate) is the same whatever the thread count.
+const CHUNK_LEN: usize = 1 << 15;
 
 /// Leaf geometry shared by the key and centroid computations (which must agree bit for bit).
 struct LeafGrid {
@@ -354,12 +365,15 @@ impl LeafGrid {
 
     /// Per-axis leaf index of a scaled position. Truncation is the floor here (values are ≥ 0)
     /// and avoids a libm call per coordinate; the `min` only guards against rounding.
+    /// Converting through i64 takes one instruction (u64 needs several without AVX-512) and
+    /// changes nothing: values ≥ 2^63 saturate to `i64::MAX` ≥ `n − 1` and are clamped anyway.
     fn cell(&self, scaled: DVec3) -> [u64; 3] {
         let [nx, ny, nz] = self.dims;
+        let floor = |v: f64| (v as i64).max(0) as u64;
         [
-            (scaled.x as u64).min(nx - 1),
-            (scaled.y as u64).min(ny - 1),
-            (scaled.z as u64).min(nz - 1),
+            floor(scaled.x).min(nx - 1),
+            floor(scaled.y).min(ny - 1),
+            floor(scaled.z).min(nz - 1),
         ]
     }
 
@@ -379,8 +393,9 @@ impl LeafGrid {
 /// accumulated in integer units of `leaf·2^-52` relative to the leaf corner, so it is exact to
 /// f64 resolution and bit-for-bit independent of the input order and of duplicated points; a
 /// leaf whose points are all identical (e.g. a single point) returns that point exactly. Never
-/// more points out than in. Work: one bucket pass on the top bits of the leaf key, then small
-/// in-cache sorts per bucket, in parallel (the result does not depend on the thread count).
+/// more points out than in. Work: a parallel bounds pass, then a bucket sort on the top bits of
+/// the leaf key per fixed-size chunk, then per bucket a counting sort on the rest of the key and
+/// the centroids (see `downsample_by_buckets`); the result does not depend on the thread count.
 ///
 /// ```rust
 /// use glam::DVec3;
@@ -444,118 +459,211 @@ pub fn voxel_downsample(points: &[DVec3], leaf: f64) -> Result<Vec<DVec3>, Merge
         .filter(|&n| n <= MAX_LEAVES)
         .ok_or_else(too_large)?;
     let grid = LeafGrid { min, leaf, dims };
+    // ≤ 63, as the leaf count is ≤ 2^63.
     let key_bits = u64::BITS - (leaf_count - 1).leading_zeros();
-
-    // Partition by the top key bits (a counting sort), so that every bucket holds a contiguous
-    // key range and buckets are already in key order. Keys are computed twice (count, then
-    // fill) rather than stored: cheaper than a cloud-sized temporary. Exact-capacity buckets
-    // avoid a zero-filled cloud-sized buffer and come from the reusable heap.
-    let shift = key_bits.saturating_sub(BUCKET_BITS);
-    let bucket_count = 1usize << key_bits.min(BUCKET_BITS);
-    let key_of = |p: &DVec3| grid.key(grid.cell(grid.scaled(*p)));
-    let bucket_of = |key: u64| (key >> shift) as usize;
-    let counts = points
-        .par_chunks(1 << 16)
-        .map(|chunk| {
-            let mut counts = vec![0usize; bucket_count];
-            for p in chunk {
-                if let Some(count) = counts.get_mut(bucket_of(key_of(p))) {
-                    *count += 1;
-                }
-            }
-            counts
-        })
-        .reduce_with(|mut total, part| {
-            for (t, c) in total.iter_mut().zip(part) {
-                *t += c;
-            }
-            total
-        })
-        .unwrap_or_default();
-    let mut buckets: Vec<Vec<Entry>> = counts.iter().map(|&n| Vec::with_capacity(n)).collect();
-    for point in points {
-        let key = key_of(point);
-        if let Some(bucket) = buckets.get_mut(bucket_of(key)) {
-            bucket.push(Entry { key, point: *point });
-        }
-    }
-    buckets.retain(|bucket| !bucket.is_empty());
-
-    let per_bucket: Vec<Vec<DVec3>> = buckets
-        .into_par_iter()
-        .map_init(Vec::new, |order, mut bucket| {
-            let mut centroids = Vec::new();
-            if shift == 0 {
-                // Each bucket is exactly one leaf.
-                centroids.push(leaf_centroid(bucket.iter().map(|e| e.point), &grid));
-            } else if shift <= 32 && u32::try_from(bucket.len()).is_ok() {
-                // Sorting packed `key offset in bucket << 32 | position` words is much faster
-                // than sorting the 32-byte entries; the bucket itself stays in cache.
-                let offset_mask = (1u64 << shift) - 1;
-                order.clear();
-                order.extend(
-                    bucket
-                        .iter()
-                        .zip(0u64..)
-                        .map(|(e, i)| (e.key & offset_mask) << 32 | i),
-                );
-                order.sort_unstable();
-                for group in order.chunk_by(|a, b| a >> 32 == b >> 32) {
-                    let points = group
-                        .iter()
-                        .filter_map(|w| bucket.get((w & u64::from(u32::MAX)) as usize));
-                    centroids.push(leaf_centroid(points.map(|e| e.point), &grid));
-                }
-            } else {
-                // Order within a leaf does not matter: the centroid is order-invariant.
-                bucket.sort_unstable_by_key(|e| e.key);
-                for group in bucket.chunk_by(|a, b| a.key == b.key) {
-                    centroids.push(leaf_centroid(group.iter().map(|e| e.point), &grid));
-                }
-            }
-            centroids
-        })
-        .collect();
-    Ok(per_bucket.concat())
+    Ok(downsample_by_buckets(points, &grid, key_bits))
 }
 
-/// A point with its linear leaf key.
+/// A point with the low bits of its leaf key (its leaf's offset inside its bucket).
 #[derive(Debug, Clone, Copy, Default)]
 struct Entry {
-    key: u64,
+    offset: u64,
     point: DVec3,
 }
 
-/// Centroid of `points` (non-empty, all in one leaf; iterated twice).
-fn leaf_centroid(points: impl Iterator<Item = DVec3> + Clone, grid: &LeafGrid) -> DVec3 {
+/// A bucket-sorted chunk of the cloud: its entries, bucket by bucket, and where each bucket
+/// starts (`starts[b] .. starts[b + 1]`).
+struct SortedChunk {
+    entries: Vec<Entry>,
+    starts: Vec<usize>,
+}
+
+impl SortedChunk {
+    /// The entries of bucket `bucket` (empty when out of range).
+    fn bucket(&self, bucket: usize) -> &[Entry] {
+        let range = self.starts.get(bucket).zip(self.starts.get(bucket + 1));
+        range
+            .and_then(|(&start, &end)| self.entries.get(start..end))
+            .unwrap_or_default()
+    }
+}
+
+/// The work of [`voxel_downsample`] once the grid is known (`key_bits` ≤ 63 bits per key). The
+/// key splits into a bucket number (top bits) and the leaf's offset inside the bucket.
+/// 1. Per chunk of [`CHUNK_LEN`] points, in parallel and in cache: keys, a bucket histogram,
+///    and a counting-sort scatter of the points with their offsets into bucket order.
+/// 2. Per bucket, in parallel and in cache: its pieces from every chunk, grouped by leaf (a
+///    counting sort on the offset), one centroid per leaf.
+///
+/// Each point is read twice from memory (bounds, step 1) and its entry written and read once;
+/// all other passes stay in cache, and every buffer is chunk- or bucket-sized, so it comes from
+/// the allocator's reusable heap (a fresh cloud-sized mapping costs a page fault per 4 KiB).
+/// A leaf's centroid depends only on its set of points (see [`leaf_centroid`]), never on their
+/// order, so neither the chunking nor the work split can change a bit of the result.
+fn downsample_by_buckets(points: &[DVec3], grid: &LeafGrid, key_bits: u32) -> Vec<DVec3> {
+    let bucket_bits = key_bits
+        .saturating_sub(COUNTING_BITS)
+        .clamp(MIN_BUCKET_BITS, MAX_BUCKET_BITS)
+        .min(key_bits);
+    let shift = key_bits - bucket_bits;
+    let bucket_count = 1usize << bucket_bits;
+    let offset_mask = (1u64 << shift) - 1;
+
+    // 1. Bucket-sort every chunk.
+    let chunks: Vec<SortedChunk> = points
+        .par_chunks(CHUNK_LEN)
+        .map_init(Vec::new, |keys, chunk| {
+            keys.clear();
+            keys.extend(chunk.iter().map(|p| grid.key(grid.cell(grid.scaled(*p)))));
+            let mut starts = vec![0usize; bucket_count + 1];
+            for key in keys.iter() {
+                if let Some(count) = starts.get_mut((key >> shift) as usize + 1) {
+                    *count += 1;
+                }
+            }
+            for b in 1..starts.len() {
+                let previous = starts.get(b - 1).copied().unwrap_or(0);
+                if let Some(start) = starts.get_mut(b) {
+                    *start += previous;
+                }
+            }
+            // `next[b]`: where the next entry of bucket `b` goes.
+            let mut next = starts.clone();
+            let mut entries = vec![Entry::default(); chunk.len()];
+            for (&point, &key) in chunk.iter().zip(keys.iter()) {
+                if let Some(slot) = next.get_mut((key >> shift) as usize) {
+                    if let Some(entry) = entries.get_mut(*slot) {
+                        *entry = Entry {
+                            offset: key & offset_mask,
+                            point,
+                        };
+                    }
+                    *slot += 1;
+                }
+            }
+            SortedChunk { entries, starts }
+        })
+        .collect();
+
+    // 2. Group every bucket by leaf and emit its centroids; buckets in key order. Fixed groups
+    // of buckets per task (one output vector each) keep the task count moderate.
+    let per_group: Vec<Vec<DVec3>> = (0..bucket_count)
+        .into_par_iter()
+        .with_min_len(BUCKETS_PER_TASK)
+        .fold_chunks(BUCKETS_PER_TASK, BucketWork::default, |mut work, bucket| {
+            work.add_bucket(chunks.iter().map(|c| c.bucket(bucket)), shift, grid);
+            work
+        })
+        .map(|work| work.centroids)
+        .collect();
+    per_group.concat()
+}
+
+/// Buckets per task of the grouping step: enough work per task to amortise its setup.
+const BUCKETS_PER_TASK: usize = 64;
+
+/// Output and reusable buffers of one task of the grouping step.
+#[derive(Default)]
+struct BucketWork {
+    centroids: Vec<DVec3>,
+    counts: Vec<u32>,
+    sorted: Vec<Entry>,
+}
+
+impl BucketWork {
+    /// Appends the centroids of one bucket, given as its pieces from every chunk.
+    fn add_bucket<'a>(
+        &mut self,
+        pieces: impl Iterator<Item = &'a [Entry]> + Clone,
+        offset_bits: u32,
+        grid: &LeafGrid,
+    ) {
+        self.sorted.clear();
+        if offset_bits <= COUNTING_BITS {
+            // Counting sort by offset: groups the bucket by leaf, in key order.
+            let counts = &mut self.counts;
+            counts.clear();
+            counts.resize(1 << offset_bits, 0);
+            for entry in pieces.clone().flatten() {
+                if let Some(count) = counts.get_mut(entry.offset as usize) {
+                    *count += 1;
+                }
+            }
+            let mut len = 0u32;
+            for count in counts.iter_mut() {
+                (*count, len) = (len, len + *count);
+            }
+            self.sorted.resize(len as usize, Entry::default());
+            for entry in pieces.flatten() {
+                if let Some(next) = counts.get_mut(entry.offset as usize) {
+                    if let Some(slot) = self.sorted.get_mut(*next as usize) {
+                        *slot = *entry;
+                    }
+                    *next += 1;
+                }
+            }
+        } else {
+            for piece in pieces {
+                self.sorted.extend_from_slice(piece);
+            }
+            self.sorted.sort_unstable_by_key(|e| e.offset);
+        }
+        // The hot loop of the grouping step: one centroid per run of equal offsets.
+        for leaf in self.sorted.chunk_by(|a, b| a.offset == b.offset) {
+            let centroid = leaf_centroid(leaf.iter().map(|e| e.point), leaf.len(), grid);
+            self.centroids.push(centroid);
+        }
+    }
+}
+
+/// Largest leaf population whose integer sums fit a `u64`: every unit offset is below
+/// `2^FRACTION_BITS`.
+const MAX_U64_SUM_COUNT: usize = 1 << (u64::BITS - FRACTION_BITS as u32);
+
+/// Centroid of the `count` points of `points` (non-empty, all in one leaf; iterated twice).
+fn leaf_centroid(
+    points: impl Iterator<Item = DVec3> + Clone,
+    count: usize,
+    grid: &LeafGrid,
+) -> DVec3 {
     let Some(head) = points.clone().next() else {
         return DVec3::NAN;
     };
     // A leaf of identical points (a single point, or a point and its duplicates) keeps the point
     // itself, bit for bit.
     let head_bits = head.to_array().map(f64::to_bits);
-    if points
-        .clone()
-        .all(|p| p.to_array().map(f64::to_bits) == head_bits)
+    if count == 1
+        || points
+            .clone()
+            .all(|p| p.to_array().map(f64::to_bits) == head_bits)
     {
         return head;
     }
     let cell = grid.cell(grid.scaled(head));
     let corner = DVec3::new(cell[0] as f64, cell[1] as f64, cell[2] as f64);
     let unit = 2f64.powi(FRACTION_BITS);
-    let mut sums = [0u128; 3];
-    let mut count = 0u128;
-    for point in points {
-        count += 1;
-        // Offset from the leaf corner in [0, 1) leaves; the subtraction is exact (the corner is
-        // the truncation of the scaled value), and truncating to integer units is deterministic,
-        // which is all the order/duplicate invariance needs.
-        let fraction = (grid.scaled(point) - corner) * unit;
-        for (sum, f) in sums.iter_mut().zip(fraction.to_array()) {
-            // f < 2^52: the u64 conversion is exact after truncation (and cheaper than u128's).
-            *sum += u128::from(f.max(0.0) as u64);
-        }
-    }
+    // Offset from the leaf corner in [0, 1) leaves, in integer units. The subtraction is exact
+    // (the corner is the truncation of the scaled value), and truncating to integer units is
+    // deterministic, which is all the order/duplicate invariance needs. The values are below
+    // 2^52, so the conversion through i64 (one instruction, unlike u64's) is exact.
+    let units = points.map(|point| {
+        ((grid.scaled(point) - corner) * unit)
+            .to_array()
+            .map(|f| f.max(0.0) as i64 as u64)
+    });
+    // Integer sums are exact whatever their width: u64 when they cannot overflow (the common
+    // case, and a cheaper add), u128 otherwise.
+    let sums: [u128; 3] = if count <= MAX_U64_SUM_COUNT {
+        let sums = units.fold([0u64; 3], |[x, y, z], [ux, uy, uz]| {
+            [x + ux, y + uy, z + uz]
+        });
+        sums.map(u128::from)
+    } else {
+        units.fold([0u128; 3], |[x, y, z], [ux, uy, uz]| {
+            [x + u128::from(ux), y + u128::from(uy), z + u128::from(uz)]
+        })
+    };
+    let count = count as u128;
     // Mean in units as quotient + remainder/count: repeating every point k times multiplies the
     // sum and count by k, which leaves the quotient and the correctly rounded ratio unchanged.
     let mean = DVec3::from_array(sums.map(|s| {

@@ -420,3 +420,37 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn voxel_downsample_is_order_invariant_across_chunks_and_paths() {
+    // Several chunks of the key pass, shuffled: every bucket gets pieces from every chunk.
+    let cloud: Vec<DVec3> = (0..100_000u32)
+        .map(|i| {
+            let (x, y) = (f64::from(i % 400) * 0.0025, f64::from(i / 400) * 0.004);
+            DVec3::new(x, y, 0.05 * (9.0 * x).sin() * (4.0 * y).cos())
+        })
+        .collect();
+    let mut shuffled = cloud.clone();
+    let mut state = 0x2545_F491_4F6C_DD1Du64;
+    for i in (1..shuffled.len()).rev() {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        shuffled.swap(i, (state % (i as u64 + 1)) as usize);
+    }
+    // Counting-sort buckets (0.003, 0.01), one leaf per bucket (0.5) and comparison-sorted
+    // buckets (1e-4, 1e-6).
+    for leaf in [1e-6, 1e-4, 0.003, 0.01, 0.5] {
+        let out = voxel_downsample(&cloud, leaf).unwrap();
+        assert_eq!(
+            bits(&voxel_downsample(&shuffled, leaf).unwrap()),
+            bits(&out),
+            "leaf {leaf}"
+        );
+        let reference = reference_downsample(&cloud, leaf);
+        assert_eq!(out.len(), reference.len(), "leaf {leaf}");
+        for (got, want) in out.iter().zip(&reference) {
+            assert!(close(*got, *want, 1e-12), "leaf {leaf}: {got} vs {want}");
+        }
+    }
+}
