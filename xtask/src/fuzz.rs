@@ -12,7 +12,7 @@
 //! (default all).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::Instant;
 
 use crate::workspace_root;
