@@ -254,12 +254,7 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
 
 fn print_summary(d: &Detection, p: &Pipeline, written: &[PathBuf]) {
     let threshold = p.config().matching.graspability_threshold;
-    let graspable = d
-        .scores
-        .iter()
-        .zip(&d.ground)
-        .filter(|(s, g)| s.graspability >= threshold && !**g)
-        .count();
+    let graspable = d.graspable_count(threshold);
     let [nx, ny, nz] = d.grid.dims();
     println!(
         "{} points ({} non-finite dropped) -> {} after downsampling; grid {}x{}x{} at {} m; {} pivots, {} graspable (G_P >= {}), {} targets; {:.1} ms",

@@ -262,12 +262,7 @@ pub fn report_json(m: &MapInputs) -> Value {
     let diag = &d.frame_diagnostics;
     let cols = d.frame.rotation.to_cols_array_2d();
     let threshold = c.matching.graspability_threshold;
-    let graspable = d
-        .scores
-        .iter()
-        .zip(&d.ground)
-        .filter(|(s, g)| s.graspability >= threshold && !**g)
-        .count();
+    let graspable = d.graspable_count(threshold);
     let mut times = serde_json::Map::new();
     times.insert("read_input".into(), json!(m.read_ms));
     for t in &d.timings {

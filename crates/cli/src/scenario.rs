@@ -123,13 +123,13 @@ pub fn format_table(summaries: &[ShapeSummary], threshold: f64) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<15} {:<34} {:>6}  {:<26} {:>8} {:>7} {:>7}  verdict",
+        "{:<15} {:<38} {:>6}  {:<26} {:>8} {:>7} {:>7}  verdict",
         "shape", "size", "max GP", "where (x, y, z) [m]", "GP>=0.8", "peaks", "targets"
     );
     for r in summaries {
         let _ = writeln!(
             s,
-            "{:<15} {:<34} {:>6.3}  ({:+.3}, {:+.3}, {:.3}) {:>6} {:>8} {:>7}  {} ({})",
+            "{:<15} {:<38} {:>6.3}  ({:+.3}, {:+.3}, {:.3}) {:>6} {:>8} {:>7}  {} ({})",
             r.name,
             r.size,
             r.max_graspability,

@@ -102,6 +102,14 @@ impl Detection {
                 .count()
         })
     }
+    /// Pivots with G_P ≥ `threshold` that are not ground.
+    pub fn graspable_count(&self, threshold: f64) -> usize {
+        self.scores
+            .iter()
+            .zip(&self.ground)
+            .filter(|(s, g)| s.graspability >= threshold && !**g)
+            .count()
+    }
     /// Total of the stage times, milliseconds.
     pub fn total_ms(&self) -> f64 {
         self.timings.iter().map(|t| t.ms).sum()
