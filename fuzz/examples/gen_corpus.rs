@@ -25,7 +25,59 @@ fn main() -> Result<()> {
     ply(&root.join("ply_reader"))?;
     depth_rig(&root.join("depth_rig"))?;
     config(&root.join("config"))?;
+    check(&root)
+}
+
+/// Every seed must be accepted by its parser, or it would only exercise error paths.
+fn check(root: &Path) -> Result<()> {
+    for (target, parse) in [
+        (
+            "pcd_reader",
+            parse_pcd as fn(&[u8]) -> std::result::Result<(), String>,
+        ),
+        ("ply_reader", parse_ply),
+        ("depth_rig", parse_depth_rig),
+        ("config", parse_config),
+    ] {
+        let mut entries: Vec<_> = std::fs::read_dir(root.join(target))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .collect();
+        entries.sort();
+        for path in entries {
+            let bytes = std::fs::read(&path)?;
+            parse(&bytes).map_err(|e| format!("{}: seed rejected: {e}", path.display()))?;
+        }
+    }
+    println!("every seed parses");
     Ok(())
+}
+
+fn parse_pcd(b: &[u8]) -> std::result::Result<(), String> {
+    gtd_io::read_pcd(b).map(drop).map_err(|e| e.to_string())
+}
+
+fn parse_ply(b: &[u8]) -> std::result::Result<(), String> {
+    gtd_io::read_ply(b).map_err(|e| e.to_string())?;
+    gtd_io::read_ply_cloud(b)
+        .map(drop)
+        .map_err(|e| e.to_string())
+}
+
+fn parse_depth_rig(b: &[u8]) -> std::result::Result<(), String> {
+    let i = b.iter().position(|&c| c == 0).ok_or("no 0 byte")?;
+    let text = std::str::from_utf8(&b[..i]).map_err(|e| e.to_string())?;
+    gtd_cli::rig_file::parse_rig(text)?;
+    gtd_io::read_depth_png(&b[i + 1..])
+        .map(drop)
+        .map_err(|e| e.to_string())
+}
+
+fn parse_config(b: &[u8]) -> std::result::Result<(), String> {
+    let text = std::str::from_utf8(b).map_err(|e| e.to_string())?;
+    let config = gtd_pipeline::Config::from_toml(text).map_err(|e| e.to_string())?;
+    gtd_pipeline::Pipeline::new(config)
+        .map(drop)
+        .map_err(|e| e.to_string())
 }
 
 fn write(dir: &Path, name: &str, bytes: &[u8]) -> Result<()> {
@@ -48,13 +100,31 @@ fn points(n: usize) -> Vec<DVec3> {
 fn pcd(dir: &Path) -> Result<()> {
     let p = points(6);
     let intensity = Column::u8("intensity", vec![0, 10, 20, 30, 200, 255]);
-    let rgb = Column::u32("rgb", vec![0xff00_00ff, 0x00ff_00ff, 0x0000_ffff, 0, 1, 0xffff_ffff]);
+    let rgb = Column::u32(
+        "rgb",
+        vec![0xff00_00ff, 0x00ff_00ff, 0x0000_ffff, 0, 1, 0xffff_ffff],
+    );
     let normal = Column::f32("normal_x", vec![0.0, 0.5, -0.5, 1.0, -1.0, 0.25]);
     let label = Column::i16("label", vec![-3, -2, -1, 0, 1, 2]);
     let cases: [(&str, PcdFormat, Vec<Column>, bool); 4] = [
-        ("ascii.pcd", PcdFormat::Ascii, vec![intensity.clone()], false),
-        ("binary.pcd", PcdFormat::Binary, vec![rgb.clone(), label], false),
-        ("binary_f64.pcd", PcdFormat::Binary, vec![normal.clone()], true),
+        (
+            "ascii.pcd",
+            PcdFormat::Ascii,
+            vec![intensity.clone()],
+            false,
+        ),
+        (
+            "binary.pcd",
+            PcdFormat::Binary,
+            vec![rgb.clone(), label],
+            false,
+        ),
+        (
+            "binary_f64.pcd",
+            PcdFormat::Binary,
+            vec![normal.clone()],
+            true,
+        ),
         (
             "binary_compressed.pcd",
             PcdFormat::BinaryCompressed,
@@ -104,13 +174,24 @@ fn pcd(dir: &Path) -> Result<()> {
 fn ply(dir: &Path) -> Result<()> {
     let p = points(5);
     let xyz = |f64_xyz: bool| -> Vec<Column> {
-        let (xs, ys, zs): (Vec<f64>, Vec<f64>, Vec<f64>) =
-            (p.iter().map(|v| v.x).collect(), p.iter().map(|v| v.y).collect(), p.iter().map(|v| v.z).collect());
+        let (xs, ys, zs): (Vec<f64>, Vec<f64>, Vec<f64>) = (
+            p.iter().map(|v| v.x).collect(),
+            p.iter().map(|v| v.y).collect(),
+            p.iter().map(|v| v.z).collect(),
+        );
         if f64_xyz {
-            vec![Column::f64("x", xs), Column::f64("y", ys), Column::f64("z", zs)]
+            vec![
+                Column::f64("x", xs),
+                Column::f64("y", ys),
+                Column::f64("z", zs),
+            ]
         } else {
             let f = |v: Vec<f64>| v.into_iter().map(|c| c as f32).collect::<Vec<_>>();
-            vec![Column::f32("x", f(xs)), Column::f32("y", f(ys)), Column::f32("z", f(zs))]
+            vec![
+                Column::f32("x", f(xs)),
+                Column::f32("y", f(ys)),
+                Column::f32("z", f(zs)),
+            ]
         }
     };
     let mut colour = xyz(false);
@@ -129,7 +210,11 @@ fn ply(dir: &Path) -> Result<()> {
     let tables = [
         ("ascii.ply", colour.clone(), PlyFormat::Ascii),
         ("binary_le.ply", colour, PlyFormat::BinaryLittleEndian),
-        ("binary_le_f64.ply", ints.clone(), PlyFormat::BinaryLittleEndian),
+        (
+            "binary_le_f64.ply",
+            ints.clone(),
+            PlyFormat::BinaryLittleEndian,
+        ),
         ("ascii_f64.ply", ints, PlyFormat::Ascii),
     ];
     for (name, columns, format) in tables {
@@ -226,7 +311,11 @@ quaternion = [0.0, 0.0, 0.0, 2.0]
     let ring = Rig::ring(camera, 3, std::f64::consts::FRAC_PI_6, 0.2)?;
     let normalized: Vec<u16> = (0..w * h).map(|i| (i * 1365) as u16).collect();
     let text = gtd_cli::rig_file::rig_to_toml(&ring);
-    write(dir, "ring3_normalized.bin", &rig_input(&text, w, h, &normalized)?)?;
+    write(
+        dir,
+        "ring3_normalized.bin",
+        &rig_input(&text, w, h, &normalized)?,
+    )?;
     // 3. One camera whose size differs from the image (the mismatch path), 4 × 3 image.
     let small = Rig::new(vec![MountedCamera {
         name: "solo".into(),
@@ -241,7 +330,9 @@ quaternion = [0.0, 0.0, 0.0, 2.0]
     let raw: Vec<u16> = (0..12).map(|i| 500 + 300 * i).collect();
     write(dir, "size_mismatch.bin", &rig_input(&text, 4, 3, &raw)?)?;
     // 4. Same one-camera rig with a matching 5 × 3 image.
-    let raw: Vec<u16> = (0..15).map(|i| if i % 4 == 0 { 0 } else { 900 + 100 * i }).collect();
+    let raw: Vec<u16> = (0..15)
+        .map(|i| if i % 4 == 0 { 0 } else { 900 + 100 * i })
+        .collect();
     write(dir, "solo_match.bin", &rig_input(&text, 5, 3, &raw)?)?;
     Ok(())
 }
@@ -275,7 +366,11 @@ fn config(dir: &Path) -> Result<()> {
     c.curvature.cluster_tolerance = Some(0.02);
     write(dir, "params_cylindrical.toml", c.to_toml().as_bytes())?;
     // Sparse hand-written configs: defaults fill the rest.
-    write(dir, "minimal.toml", b"preset = \"mine\"\n[grid]\nvoxel_size = 0.03\n")?;
+    write(
+        dir,
+        "minimal.toml",
+        b"preset = \"mine\"\n[grid]\nvoxel_size = 0.03\n",
+    )?;
     write(
         dir,
         "hubrobo.toml",

@@ -21,7 +21,11 @@ fuzz_target!(|data: &[u8]| {
     let rig = gtd_cli::rig_file::parse_rig(&rig_text);
     let png = gtd_io::read_depth_png(png_bytes);
     if let Ok((w, h, raw)) = &png {
-        assert_eq!(raw.len() as u64, u64::from(*w) * u64::from(*h), "PNG sample count");
+        assert_eq!(
+            raw.len() as u64,
+            u64::from(*w) * u64::from(*h),
+            "PNG sample count"
+        );
     }
     let (Ok(rig), Ok((width, height, raw))) = (rig, png) else {
         return;

@@ -222,11 +222,7 @@ fn run_target(
     }
     let crashed = !status.success() || !artifacts.is_empty();
     if crashed {
-        // Show the crash report (the panic message and backtrace) from the log.
-        let tail: Vec<&str> = text.lines().rev().take(60).collect();
-        for line in tail.into_iter().rev() {
-            eprintln!("  | {line}");
-        }
+        print_crash_report(&text);
     }
     Ok(Outcome {
         target: target.to_string(),
@@ -235,6 +231,38 @@ fn run_target(
         crashed,
         artifacts,
     })
+}
+
+/// Prints the panic message and the top of its backtrace (or the sanitizer's report), then
+/// cargo-fuzz's closing lines (failing input, how to reproduce and minimize).
+fn print_crash_report(log: &str) {
+    let lines: Vec<&str> = log.lines().collect();
+    let start = lines
+        .iter()
+        .position(|l| l.contains("panicked at"))
+        .or_else(|| lines.iter().position(|l| l.contains("ERROR: ")))
+        .unwrap_or(lines.len().saturating_sub(40));
+    let head_end = (start + 30).min(lines.len());
+    // cargo-fuzz's closing block runs from "Failing input" to its own "Error:" line.
+    let tail_start = lines
+        .iter()
+        .rposition(|l| l.contains("Failing input"))
+        .unwrap_or(lines.len().saturating_sub(15))
+        .max(head_end);
+    let tail_end = lines
+        .iter()
+        .rposition(|l| l.starts_with("Error: "))
+        .map_or(lines.len(), |i| i + 1)
+        .max(tail_start);
+    for line in lines.get(start..head_end).unwrap_or_default() {
+        eprintln!("  | {line}");
+    }
+    if tail_start > head_end {
+        eprintln!("  | …");
+    }
+    for line in lines.get(tail_start..tail_end).unwrap_or_default() {
+        eprintln!("  | {line}");
+    }
 }
 
 /// The run's log, plus libFuzzer's per-job logs (`fuzz-N.log`, written in the working
