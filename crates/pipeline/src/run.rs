@@ -1,5 +1,6 @@
 //! Running the stages in order and keeping what each produced.
 
+use std::borrow::Cow;
 use std::time::Instant;
 
 use glam::DVec3;
@@ -228,9 +229,16 @@ impl Pipeline {
         let cs = c.grid.voxel_size;
         let mut clock = Clock::new();
 
-        let mut points = cloud.to_vec();
-        let dropped_non_finite = gtd_merge::retain_finite(&mut points);
-        if points.is_empty() {
+        // Copy the input only when there is something to drop (a sensor frame is 1.4 M points).
+        let finite: Cow<[DVec3]> = if cloud.iter().all(|p| p.is_finite()) {
+            Cow::Borrowed(cloud)
+        } else {
+            let mut owned = cloud.to_vec();
+            gtd_merge::retain_finite(&mut owned);
+            Cow::Owned(owned)
+        };
+        let dropped_non_finite = cloud.len() - finite.len();
+        if finite.is_empty() {
             return Err(PipelineError::Stage {
                 stage: "input",
                 message: format!("no finite points (of {} given)", cloud.len()),
@@ -238,10 +246,11 @@ impl Pipeline {
         }
         clock.lap("filter");
 
-        if c.preprocess.downsample {
-            points = gtd_merge::voxel_downsample(&points, cs)
-                .map_err(|e| stage_error("downsample")(&e))?;
-        }
+        let points = if c.preprocess.downsample {
+            gtd_merge::voxel_downsample(&finite, cs).map_err(|e| stage_error("downsample")(&e))?
+        } else {
+            finite.into_owned()
+        };
         let downsampled_points = points.len();
         clock.lap("downsample");
 
