@@ -127,6 +127,26 @@ fn non_background_pixels(png_path: &Path) -> (usize, usize) {
     (count, total)
 }
 
+/// Loads `url` (with `&probe`) headless and checks the page finished with no uncaught error,
+/// no `console.error` and a drawn map; returns the dumped DOM and the visible-point count.
+fn load_page(dir: &Path, url: &str) -> (String, usize) {
+    let run = run_chromium(dir, &["--dump-dom".to_string()], url);
+    let attr =
+        |name: &str| body_attribute(&run.dom, name).unwrap_or_else(|| panic!("no {name} in {url}"));
+    assert_eq!(attr("data-ready"), "1", "{url}: page did not finish");
+    assert_eq!(attr("data-errors"), "0", "{url}: uncaught errors");
+    assert_eq!(
+        attr("data-console-errors"),
+        "0",
+        "{url}: console.error calls"
+    );
+    assert!(!run.stderr.contains("Uncaught"), "{url}: {}", run.stderr);
+    let drawn: usize = attr("data-drawn-pixels").parse().unwrap();
+    assert!(drawn > 10_000, "{url}: only {drawn} pixels drawn");
+    let visible = attr("data-visible-points").parse().unwrap();
+    (run.dom, visible)
+}
+
 #[test]
 #[ignore = "needs chromium; run by crates/render/tests/browser_check.sh"]
 fn viewer_works_in_headless_chromium() {
@@ -142,29 +162,14 @@ fn viewer_works_in_headless_chromium() {
         let mut counts = Vec::new();
         for threshold in [0.0, 0.8] {
             let url = format!("{base}?threshold={threshold}{renderer}&probe");
-            let run = run_chromium(&dir, &["--dump-dom".to_string()], &url);
-            let attr = |name: &str| {
-                body_attribute(&run.dom, name).unwrap_or_else(|| panic!("no {name} in {url}"))
-            };
-            assert_eq!(attr("data-ready"), "1", "{url}: page did not finish");
-            assert_eq!(attr("data-errors"), "0", "{url}: uncaught errors");
-            assert_eq!(
-                attr("data-console-errors"),
-                "0",
-                "{url}: console.error calls"
-            );
-            assert!(!run.stderr.contains("Uncaught"), "{url}: {}", run.stderr);
-            let drawn: usize = attr("data-drawn-pixels").parse().unwrap();
-            assert!(drawn > 10_000, "{url}: only {drawn} pixels drawn");
-            let visible: usize = attr("data-visible-points").parse().unwrap();
+            let (dom, visible) = load_page(&dir, &url);
             assert_eq!(visible, viewer_visible_count(&points, threshold), "{url}");
             assert!(
-                run.dom
-                    .contains(&format!("id=\"visible-count\">{visible}<")),
+                dom.contains(&format!("id=\"visible-count\">{visible}<")),
                 "{url}: #visible-count"
             );
             counts.push(visible);
-            renderers_seen.push(attr("data-renderer"));
+            renderers_seen.push(body_attribute(&dom, "data-renderer").unwrap_or_default());
         }
         assert!(
             counts[1] < counts[0],
@@ -209,20 +214,7 @@ fn generated_viewer_pages_work() {
         let mut counts = Vec::new();
         for threshold in [0.0, 0.8] {
             let url = format!("{base}?threshold={threshold}&probe");
-            let run = run_chromium(&dir, &["--dump-dom".to_string()], &url);
-            let attr = |name: &str| {
-                body_attribute(&run.dom, name).unwrap_or_else(|| panic!("no {name} in {url}"))
-            };
-            assert_eq!(attr("data-ready"), "1", "{url}: page did not finish");
-            assert_eq!(attr("data-errors"), "0", "{url}: uncaught errors");
-            assert_eq!(
-                attr("data-console-errors"),
-                "0",
-                "{url}: console.error calls"
-            );
-            let drawn: usize = attr("data-drawn-pixels").parse().unwrap();
-            assert!(drawn > 10_000, "{url}: only {drawn} pixels drawn");
-            counts.push(attr("data-visible-points").parse::<usize>().unwrap());
+            counts.push(load_page(&dir, &url).1);
         }
         assert!(
             counts[1] < counts[0],
