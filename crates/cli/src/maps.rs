@@ -78,76 +78,83 @@ pub fn ranked_pivots(d: &Detection) -> Vec<usize> {
     order
 }
 
+/// Columns of a PLY table, each filled from one accessor over the rows.
+struct Columns<'a, R> {
+    rows: &'a [R],
+    columns: Vec<Column>,
+}
+
+impl<R> Columns<'_, R> {
+    fn f32(mut self, name: &str, f: impl Fn(&R) -> f64) -> Self {
+        self.columns.push(Column::f32(
+            name,
+            self.rows.iter().map(|r| f(r) as f32).collect(),
+        ));
+        self
+    }
+    fn u8(mut self, name: &str, f: impl Fn(&R) -> u8) -> Self {
+        self.columns
+            .push(Column::u8(name, self.rows.iter().map(f).collect()));
+        self
+    }
+    fn i32(mut self, name: &str, f: impl Fn(&R) -> usize) -> Self {
+        let data = self
+            .rows
+            .iter()
+            .map(|r| i32::try_from(f(r)).unwrap_or(i32::MAX))
+            .collect();
+        self.columns.push(Column::i32(name, data));
+        self
+    }
+    /// `x y z` then `red green blue`.
+    fn position_and_colour(self, pos: impl Fn(&R) -> DVec3, rgb: impl Fn(&R) -> [u8; 3]) -> Self {
+        self.f32("x", |r| pos(r).x)
+            .f32("y", |r| pos(r).y)
+            .f32("z", |r| pos(r).z)
+            .u8("red", |r| rgb(r)[0])
+            .u8("green", |r| rgb(r)[1])
+            .u8("blue", |r| rgb(r)[2])
+    }
+}
+
+fn columns<R>(rows: &[R]) -> Columns<'_, R> {
+    Columns {
+        rows,
+        columns: Vec::new(),
+    }
+}
+
 /// The graspability map as a PLY vertex table.
 pub fn graspability_table(d: &Detection, frame: FrameChoice) -> PlyTable {
-    let n = d.scores.len();
-    let (mut x, mut y, mut z) = (
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-    );
-    let (mut r, mut g, mut b) = (
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-    );
-    let (mut gp, mut graw, mut ssv, mut gsv, mut ground) = (
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-    );
-    let (mut vi, mut vj, mut vk) = (
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-    );
-    for (s, &is_ground) in d.scores.iter().zip(&d.ground) {
-        let p = to_frame(d, frame, d.grid.centre(s.index));
-        x.push(p.x as f32);
-        y.push(p.y as f32);
-        z.push(p.z as f32);
-        let [cr, cg, cb] = gtd_render::graspability_colour(s.graspability, is_ground);
-        r.push(cr);
-        g.push(cg);
-        b.push(cb);
-        gp.push(s.graspability as f32);
-        graw.push(s.g_raw as f32);
-        ssv.push(i32::try_from(s.ssv).unwrap_or(i32::MAX));
-        gsv.push(i32::try_from(s.gsv).unwrap_or(i32::MAX));
-        ground.push(u8::from(is_ground));
-        vi.push(i32::try_from(s.index[0]).unwrap_or(i32::MAX));
-        vj.push(i32::try_from(s.index[1]).unwrap_or(i32::MAX));
-        vk.push(i32::try_from(s.index[2]).unwrap_or(i32::MAX));
-    }
+    let rows: Vec<(DVec3, &_, bool)> = d
+        .scores
+        .iter()
+        .zip(&d.ground)
+        .map(|(s, &ground)| (to_frame(d, frame, d.grid.centre(s.index)), s, ground))
+        .collect();
+    let table = columns(&rows)
+        .position_and_colour(
+            |r| r.0,
+            |r| gtd_render::graspability_colour(r.1.graspability, r.2),
+        )
+        .f32("graspability", |r| r.1.graspability)
+        .f32("g_raw", |r| r.1.g_raw)
+        .i32("ssv", |r| r.1.ssv as usize)
+        .i32("gsv", |r| r.1.gsv as usize)
+        .u8("ground", |r| u8::from(r.2))
+        .i32("i", |r| r.1.index[0])
+        .i32("j", |r| r.1.index[1])
+        .i32("k", |r| r.1.index[2]);
+    let frame_name = if frame == FrameChoice::Input {
+        "input"
+    } else {
+        "terrain"
+    };
     PlyTable {
-        columns: vec![
-            Column::f32("x", x),
-            Column::f32("y", y),
-            Column::f32("z", z),
-            Column::u8("red", r),
-            Column::u8("green", g),
-            Column::u8("blue", b),
-            Column::f32("graspability", gp),
-            Column::f32("g_raw", graw),
-            Column::i32("ssv", ssv),
-            Column::i32("gsv", gsv),
-            Column::u8("ground", ground),
-            Column::i32("i", vi),
-            Column::i32("j", vj),
-            Column::i32("k", vk),
-        ],
+        columns: table.columns,
         comments: vec![
             format!("gtd {} graspability map", env!("CARGO_PKG_VERSION")),
-            format!(
-                "frame {}",
-                if frame == FrameChoice::Input {
-                    "input"
-                } else {
-                    "terrain"
-                }
-            ),
+            format!("frame {frame_name}"),
             format!("voxel_size {}", d.grid.voxel_size()),
         ],
     }
@@ -155,6 +162,12 @@ pub fn graspability_table(d: &Detection, frame: FrameChoice) -> PlyTable {
 
 /// The curvature map as a PLY vertex table (the voxelized surface cloud).
 pub fn curvature_table(d: &Detection, frame: FrameChoice) -> Option<PlyTable> {
+    struct Row {
+        p: DVec3,
+        k: gtd_convex::PointCurvature,
+        normal: DVec3,
+        rgb: [u8; 3],
+    }
     let curvature = d.curvature.as_ref()?;
     let combined_voxels: HashSet<[usize; 3]> = d
         .combined
@@ -162,66 +175,43 @@ pub fn curvature_table(d: &Detection, frame: FrameChoice) -> Option<PlyTable> {
         .filter_map(|&i| d.scores.get(i))
         .map(|s| s.index)
         .collect();
-    let n = d.surface_cloud.len();
-    let mut cols: Vec<Vec<f32>> = (0..8).map(|_| Vec::with_capacity(n)).collect();
-    let (mut r, mut g, mut b) = (
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-    );
-    for (p, k) in d.surface_cloud.iter().zip(curvature) {
-        let q = to_frame(d, frame, *p);
-        let normal = match frame {
-            FrameChoice::Input => d.frame.rotation * k.normal,
-            FrameChoice::Terrain => k.normal,
-        };
-        let colour = if d
-            .grid
-            .index_of(*p)
-            .is_some_and(|ix| combined_voxels.contains(&ix))
-        {
-            COMBINED_RGB
-        } else if k.class == SurfaceClass::ConvexPeak {
-            PEAK_RGB
-        } else {
-            OTHER_RGB
-        };
-        for (col, v) in cols
-            .iter_mut()
-            .zip([q.x, q.y, q.z, k.k1, k.k2, normal.x, normal.y, normal.z])
-        {
-            col.push(v as f32);
-        }
-        r.push(colour[0]);
-        g.push(colour[1]);
-        b.push(colour[2]);
-    }
-    let mut it = cols.into_iter();
-    let mut next = || it.next().unwrap_or_default();
-    let (x, y, z, k1, k2, nx, ny, nz) = (
-        next(),
-        next(),
-        next(),
-        next(),
-        next(),
-        next(),
-        next(),
-        next(),
-    );
+    let rows: Vec<Row> = d
+        .surface_cloud
+        .iter()
+        .zip(curvature)
+        .map(|(p, k)| {
+            let rgb = if d
+                .grid
+                .index_of(*p)
+                .is_some_and(|ix| combined_voxels.contains(&ix))
+            {
+                COMBINED_RGB
+            } else if k.class == SurfaceClass::ConvexPeak {
+                PEAK_RGB
+            } else {
+                OTHER_RGB
+            };
+            let normal = match frame {
+                FrameChoice::Input => d.frame.rotation * k.normal,
+                FrameChoice::Terrain => k.normal,
+            };
+            Row {
+                p: to_frame(d, frame, *p),
+                k: *k,
+                normal,
+                rgb,
+            }
+        })
+        .collect();
+    let table = columns(&rows)
+        .position_and_colour(|r| r.p, |r| r.rgb)
+        .f32("k1", |r| r.k.k1)
+        .f32("k2", |r| r.k.k2)
+        .f32("nx", |r| r.normal.x)
+        .f32("ny", |r| r.normal.y)
+        .f32("nz", |r| r.normal.z);
     Some(PlyTable {
-        columns: vec![
-            Column::f32("x", x),
-            Column::f32("y", y),
-            Column::f32("z", z),
-            Column::u8("red", r),
-            Column::u8("green", g),
-            Column::u8("blue", b),
-            Column::f32("k1", k1),
-            Column::f32("k2", k2),
-            Column::f32("nx", nx),
-            Column::f32("ny", ny),
-            Column::f32("nz", nz),
-        ],
+        columns: table.columns,
         comments: vec![format!(
             "gtd {} curvature map: peaks blue, combined points dark green",
             env!("CARGO_PKG_VERSION")
