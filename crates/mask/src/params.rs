@@ -29,6 +29,11 @@ pub const PRESET_NAMES: [&str; 3] = ["scar-e", "hubrobo", "limbero"];
 /// # Ok::<(), gtd_mask::MaskError>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
 pub struct GripperParams {
     /// Ø_P, in mm: diameter of the gripper's palm.
     pub palm_diameter: f64,

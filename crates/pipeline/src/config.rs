@@ -51,31 +51,9 @@ pub enum MaskModelName {
     Cylindrical,
 }
 
-/// Gripper geometry in millimetres and degrees (thesis Tab. 3-2).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GripperParamsConfig {
-    /// Ø_P, palm diameter [mm].
-    pub palm_diameter: f64,
-    /// Ø_FJ, finger joint diameter [mm].
-    pub finger_joint_diameter: f64,
-    /// L_F, finger length [mm].
-    pub finger_length: f64,
-    /// L_S, spine length [mm].
-    pub spine_length: f64,
-    /// D_S [mm].
-    pub spine_depth: f64,
-    /// θ_o, opening angle [deg].
-    pub opening_angle_deg: f64,
-    /// θ_c, closing angle [deg].
-    pub closing_angle_deg: f64,
-    /// R_os [mm].
-    pub opening_spine_radius: f64,
-    /// D_os [mm].
-    pub opening_spine_depth: f64,
-    /// H_c, grasp height [mm].
-    pub grasp_height: f64,
-}
+/// Gripper geometry in millimetres and degrees (thesis Tab. 3-2), as written under
+/// `[gripper.params]`: the stage crate's own type.
+pub type GripperParamsConfig = gtd_mask::GripperParams;
 
 /// Voxel grid parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -411,18 +389,7 @@ impl Config {
     /// [`PipelineError::Parameter`] for an unknown preset or invalid geometry.
     pub fn gripper_params(&self) -> Result<gtd_mask::GripperParams, PipelineError> {
         let params = match &self.gripper.params {
-            Some(p) => gtd_mask::GripperParams {
-                palm_diameter: p.palm_diameter,
-                finger_joint_diameter: p.finger_joint_diameter,
-                finger_length: p.finger_length,
-                spine_length: p.spine_length,
-                spine_depth: p.spine_depth,
-                opening_angle_deg: p.opening_angle_deg,
-                closing_angle_deg: p.closing_angle_deg,
-                opening_spine_radius: p.opening_spine_radius,
-                opening_spine_depth: p.opening_spine_depth,
-                grasp_height: p.grasp_height,
-            },
+            Some(p) => *p,
             None => gtd_mask::GripperParams::preset(&self.gripper.preset).map_err(|e| {
                 PipelineError::Parameter {
                     name: "gripper.preset".into(),
