@@ -72,7 +72,9 @@ fn quantize(d: &Detection) -> QuantizedMap {
 }
 
 fn detect(cloud: &[glam::DVec3]) -> Result<Detection, String> {
-    let config = gtd_pipeline::preset("scenario1").map_err(|e| e.to_string())?;
+    // The golden fixtures are of method `thesis`, bit for bit.
+    let mut config = gtd_pipeline::preset("scenario1").map_err(|e| e.to_string())?;
+    config.method = gtd_pipeline::Method::Thesis;
     Pipeline::new(config)
         .and_then(|p| p.run(cloud))
         .map_err(|e| e.to_string())

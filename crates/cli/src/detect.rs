@@ -5,7 +5,10 @@ use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use glam::DVec3;
-use gtd_pipeline::{Config, Criterion, Detection, MaskModelName, OrientationModeName, Pipeline};
+use gtd_pipeline::{
+    CloudKindName, Config, Criterion, Detection, MaskModelName, Method, OrientationModeName,
+    Pipeline,
+};
 
 use crate::maps::{self, FrameChoice, MapInputs};
 use crate::{parse_vec3, CliError, OnOff};
@@ -60,9 +63,25 @@ pub struct DetectArgs {
     /// G_P at or above which a voxel counts as graspable.
     #[arg(long, value_name = "G", allow_negative_numbers = true)]
     pub threshold: Option<f64>,
+    /// Method: `gtd` (default: robust, motion-invariant frame, ground surface, bounded
+    /// interpolation) or `thesis` (the thesis's algorithm bit for bit). See docs/METHOD.md.
+    #[arg(long, value_enum)]
+    pub method: Option<MethodArg>,
     /// "Up" direction in the input frame, used to orient the terrain frame (forces the up rule).
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub up: Option<[f64; 3]>,
+    /// Sensor position in the input frame (forces the viewpoint rule, Eq. 2-16: z_T toward it).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub viewpoint: Option<[f64; 3]>,
+    /// Method gtd: what the cloud is — a world-frame map (z_T by the up hint, never upside
+    /// down) or a sensor-frame cloud (origin = sensor); `auto` decides from the cloud and
+    /// reports why in report.json.
+    #[arg(long, value_enum, value_name = "KIND")]
+    pub cloud_kind: Option<CloudKindArg>,
+    /// Method gtd: voxels at most this far above the local ground surface are ground [m]
+    /// (default: a third of the gripper's closing height, 0.03 m for SCAR-E).
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    pub ground_clearance: Option<f64>,
     /// Frame of the coordinates written to the maps.
     #[arg(long, value_enum, default_value = "input")]
     pub frame: FrameChoice,
@@ -101,6 +120,26 @@ pub enum ModelArg {
     Thesis,
     /// Cylindrical model (Sec. 5.1.1).
     Cylindrical,
+}
+
+/// Method on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// The default: the thesis's pipeline with its method-level defects fixed.
+    Gtd,
+    /// The thesis's algorithm, bit for bit.
+    Thesis,
+}
+
+/// Cloud kind on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum CloudKindArg {
+    /// Decide from the cloud.
+    Auto,
+    /// A pre-scanned map in a world frame.
+    World,
+    /// A cloud in the sensor's frame (origin = the sensor).
+    Sensor,
 }
 
 /// Target criterion on the command line.
@@ -157,9 +196,29 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
     if let Some(v) = a.threshold {
         c.matching.graspability_threshold = v;
     }
+    if let Some(m) = a.method {
+        c.method = match m {
+            MethodArg::Gtd => Method::Gtd,
+            MethodArg::Thesis => Method::Thesis,
+        };
+    }
     if let Some(up) = a.up {
         c.orientation.up = up;
         c.orientation.mode = OrientationModeName::Up;
+    }
+    if let Some(v) = a.viewpoint {
+        c.orientation.viewpoint = v;
+        c.orientation.mode = OrientationModeName::Viewpoint;
+    }
+    if let Some(k) = a.cloud_kind {
+        c.orientation.kind = match k {
+            CloudKindArg::Auto => CloudKindName::Auto,
+            CloudKindArg::World => CloudKindName::World,
+            CloudKindArg::Sensor => CloudKindName::Sensor,
+        };
+    }
+    if let Some(v) = a.ground_clearance {
+        c.ground.clearance = Some(v);
     }
     if let Some(cr) = a.criterion {
         c.curvature.criterion = match cr {

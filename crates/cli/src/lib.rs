@@ -37,7 +37,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Detect graspable points and targets in a point cloud (.pcd or .ply).
-    Detect(detect::DetectArgs),
+    Detect(Box<detect::DetectArgs>),
     /// Print the gripper mask for a gripper and voxel size.
     Mask(mask_cmd::MaskArgs),
     /// Evaluate a graspability map (or a score table) against field-test labels: ROC, AUC, accuracy.

@@ -27,12 +27,19 @@ fn run() -> &'static (Scene, Detection) {
                 gtd_cli::scenario::DEMO_SEED,
             )
             .unwrap();
-        let d = Pipeline::new(preset("scenario1").unwrap())
+        let d = Pipeline::new(thesis_scenario1())
             .unwrap()
             .run(&cloud)
             .unwrap();
         (scene, d)
     })
+}
+
+/// The thesis's expectations are of method `thesis`.
+fn thesis_scenario1() -> gtd_pipeline::Config {
+    let mut c = preset("scenario1").unwrap();
+    c.method = gtd_pipeline::Method::Thesis;
+    c
 }
 
 /// Non-ground voxels (input = world frame) over the footprint of object `name`.
@@ -150,7 +157,7 @@ fn hemispheres_of_radius_10_to_20_cm_yield_a_target_at_their_top() {
 fn flat_ground_yields_no_target() {
     let scene = Scene::new("flat", DVec2::splat(0.6)).unwrap();
     let cloud = scene.sample_surface(20_000.0, 0.001, 3).unwrap();
-    let d = Pipeline::new(preset("scenario1").unwrap())
+    let d = Pipeline::new(thesis_scenario1())
         .unwrap()
         .run(&cloud)
         .unwrap();

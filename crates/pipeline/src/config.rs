@@ -12,6 +12,9 @@ use crate::PipelineError;
 pub struct Config {
     /// Name of the preset this config was derived from (informational).
     pub preset: String,
+    /// Which method runs: `gtd` (the default) or `thesis` (the thesis's algorithm bit for bit,
+    /// for reproduction and the golden fixtures). See docs/METHOD.md.
+    pub method: Method,
     /// The gripper and its mask.
     pub gripper: GripperConfig,
     /// Voxel size, cell budget.
@@ -22,6 +25,8 @@ pub struct Config {
     pub preprocess: PreprocessConfig,
     /// Orientation of the terrain frame.
     pub orientation: OrientationConfig,
+    /// The local ground surface (method `gtd`).
+    pub ground: GroundConfig,
     /// Convex peaks and targets.
     pub curvature: CurvatureConfig,
 }
@@ -38,6 +43,29 @@ pub struct GripperConfig {
     pub model: MaskModelName,
     /// Cylindrical model only: leave cells outside R_u,o out of SSV and GSV (thesis Sec. 5.1.2).
     pub exclude_outside: bool,
+}
+
+/// The two methods (docs/METHOD.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// The thesis's algorithm with its ambiguities decided, kept bit for bit.
+    Thesis,
+    /// The default: the thesis's pipeline with its method-level defects fixed (robust,
+    /// motion-invariant terrain frame; a local ground surface; interpolation that never invents
+    /// terrain far from the data; per-gripper curvature radius).
+    #[default]
+    Gtd,
+}
+
+impl Method {
+    /// The name as written in configs and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Thesis => "thesis",
+            Method::Gtd => "gtd",
+        }
+    }
 }
 
 /// Mask model names as written in configs and on the command line.
@@ -103,6 +131,40 @@ pub struct OrientationConfig {
     pub viewpoint: [f64; 3],
     /// Up hint in the input frame; default +z.
     pub up: [f64; 3],
+    /// Method `gtd`: what kind of cloud this is — `auto` (decided from the cloud, reported),
+    /// `world` (a pre-scanned map: z_T by the up hint, never upside down, yaw from the cloud)
+    /// or `sensor` (origin = the sensor: z_T toward the viewpoint, Eq. 2-16).
+    pub kind: CloudKindName,
+}
+
+/// Cloud kinds as written in configs and on the command line (method `gtd`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum CloudKindName {
+    /// Decided from the cloud (docs/METHOD.md "Frame").
+    #[default]
+    Auto,
+    /// A world-frame map.
+    World,
+    /// A sensor-frame cloud.
+    Sensor,
+}
+
+/// The local ground surface of method `gtd` (docs/METHOD.md "Ground").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GroundConfig {
+    /// A voxel whose centre lies at most this far above the ground surface is ground [m];
+    /// default a third of the gripper's closing height H_c (SCAR-E: 0.03 m).
+    pub clearance: Option<f64>,
+    /// Cell size of the ground grid [m]; default 4 voxels.
+    pub cell: Option<f64>,
+    /// Curvature radius of the rolling paraboloid [m]: bumps curved more tightly than this are
+    /// objects, gentler undulation is ground.
+    pub radius: f64,
+    /// Half-width of the paraboloid's footprint [m]: objects up to twice this wide are lifted off
+    /// the ground surface.
+    pub window: f64,
 }
 
 /// Orientation rule names.
@@ -148,8 +210,9 @@ pub enum CurvatureScope {
 pub struct CurvatureConfig {
     /// Run the curvature stage and produce targets.
     pub enabled: bool,
-    /// Neighbourhood radius [m] (0.09 for SCAR-E, 0.03 for HubRobo).
-    pub radius: f64,
+    /// Neighbourhood radius [m]. Default: 0.09 in method `thesis`; in method `gtd` per gripper
+    /// (SCAR-E 0.09, HubRobo 0.03, LIMBERO 0.06, custom geometry: the finger-joint diameter Ø_FJ).
+    pub radius: Option<f64>,
     /// Fewer neighbours than this leaves a point unclassified.
     pub min_neighbors: usize,
     /// Gaussian curvature floor for a peak [1/m²].
@@ -218,6 +281,18 @@ impl Default for OrientationConfig {
             mode: OrientationModeName::Auto,
             viewpoint: [0.0; 3],
             up: [0.0, 0.0, 1.0],
+            kind: CloudKindName::Auto,
+        }
+    }
+}
+
+impl Default for GroundConfig {
+    fn default() -> Self {
+        Self {
+            clearance: None,
+            cell: None,
+            radius: 1.0,
+            window: 0.5,
         }
     }
 }
@@ -227,7 +302,7 @@ impl Default for CurvatureConfig {
         let c = gtd_convex::CurvatureParams::default();
         Self {
             enabled: true,
-            radius: 0.09,
+            radius: None,
             min_neighbors: c.min_neighbors,
             k_min: c.k_min,
             peak_distance: None,
@@ -237,6 +312,9 @@ impl Default for CurvatureConfig {
         }
     }
 }
+
+/// The curvature radius of the thesis (Tab. 2-1 note): 0.09 m.
+pub const THESIS_CURVATURE_RADIUS: f64 = 0.09;
 
 /// The presets of thesis Tab. 2-1, all with the SCAR-E gripper.
 pub const PRESET_NAMES: [&str; 6] = [
@@ -265,13 +343,47 @@ impl Config {
     fn base(name: &str) -> Self {
         Self {
             preset: name.into(),
+            method: Method::default(),
             gripper: GripperConfig::default(),
             grid: GridConfig::default(),
             matching: MatchingConfig::default(),
             preprocess: PreprocessConfig::default(),
             orientation: OrientationConfig::default(),
+            ground: GroundConfig::default(),
             curvature: CurvatureConfig::default(),
         }
+    }
+
+    /// The curvature neighbourhood radius in effect [m] (docs/METHOD.md, "Curvature radius").
+    pub fn curvature_radius(&self) -> f64 {
+        if let Some(r) = self.curvature.radius {
+            return r;
+        }
+        match self.method {
+            Method::Thesis => THESIS_CURVATURE_RADIUS,
+            Method::Gtd => match (&self.gripper.params, self.gripper.preset.as_str()) {
+                (Some(p), _) => p.finger_joint_diameter / 1000.0,
+                (None, "hubrobo") => 0.03,
+                (None, "limbero") => 0.06,
+                (None, _) => THESIS_CURVATURE_RADIUS,
+            },
+        }
+    }
+
+    /// The ground clearance in effect [m]: the configured one, else H_c / 3.
+    ///
+    /// # Errors
+    /// [`PipelineError::Parameter`] when the gripper is invalid.
+    pub fn ground_clearance(&self) -> Result<f64, PipelineError> {
+        match self.ground.clearance {
+            Some(c) => Ok(c),
+            None => Ok(self.gripper_params()?.grasp_height / 3000.0),
+        }
+    }
+
+    /// The ground grid cell in effect [m]: the configured one, else 4 voxels.
+    pub fn ground_cell(&self) -> f64 {
+        self.ground.cell.unwrap_or(4.0 * self.grid.voxel_size)
     }
 
     /// Parses a TOML config; missing keys take the defaults of the default preset.
@@ -357,12 +469,21 @@ impl Config {
                 }
             }
         }
-        let r = self.curvature.radius;
-        if !(r.is_finite() && r > 0.0) {
-            return bad(
-                "curvature.radius",
-                format!("must be a positive length in metres, got {r}"),
-            );
+        for (name, v) in [
+            ("curvature.radius", self.curvature.radius),
+            ("ground.clearance", self.ground.clearance),
+            ("ground.cell", self.ground.cell),
+            ("ground.radius", Some(self.ground.radius)),
+            ("ground.window", Some(self.ground.window)),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return bad(
+                        name,
+                        format!("must be a positive length in metres, got {v}"),
+                    );
+                }
+            }
         }
         if !self.curvature.k_min.is_finite() {
             return bad("curvature.k_min", "must be finite".into());

@@ -34,9 +34,10 @@ mod config;
 mod run;
 
 pub use config::{
-    preset, preset_description, Config, Criterion, CurvatureConfig, CurvatureScope, GridConfig,
-    GripperConfig, GripperParamsConfig, MaskModelName, MatchingConfig, OrientationConfig,
-    OrientationModeName, PreprocessConfig, PRESET_NAMES,
+    preset, preset_description, CloudKindName, Config, Criterion, CurvatureConfig, CurvatureScope,
+    GridConfig, GripperConfig, GripperParamsConfig, GroundConfig, MaskModelName, MatchingConfig,
+    Method, OrientationConfig, OrientationModeName, PreprocessConfig, PRESET_NAMES,
+    THESIS_CURVATURE_RADIUS,
 };
 pub use run::{Detection, Pipeline, StageTime, TargetReport, NOT_EVALUATED};
 

@@ -10,7 +10,9 @@ use gtd_matcher::{MatchParams, PivotScore};
 use gtd_plane::{FrameDiagnostics, OrientationMode, OrientationPolicy, TerrainFrame};
 use gtd_voxel::VoxelGrid;
 
-use crate::config::{Config, Criterion, CurvatureScope, MaskModelName, OrientationModeName};
+use crate::config::{
+    Config, Criterion, CurvatureScope, MaskModelName, Method, OrientationModeName,
+};
 use crate::{stage_error, PipelineError};
 
 /// Curvature of a point the `candidates` scope did not evaluate: unclassified, no neighbours.
@@ -55,6 +57,8 @@ pub struct TargetReport {
 /// Everything one run produced.
 #[derive(Debug, Clone)]
 pub struct Detection {
+    /// The method that ran.
+    pub method: Method,
     /// Points handed to the run.
     pub input_points: usize,
     /// Non-finite points removed.
@@ -75,8 +79,12 @@ pub struct Detection {
     pub grid: VoxelGrid,
     /// One score per pivot, in pivot order.
     pub scores: Vec<PivotScore>,
-    /// Per pivot: terrain-frame z of the voxel centre below the ground threshold.
+    /// Per pivot: ground. Method `thesis`: terrain-frame z of the voxel centre below the
+    /// zero-plane threshold; method `gtd`: within the clearance of the local ground surface.
     pub ground: Vec<bool>,
+    /// Per pivot: the voxel holds only interpolated surface, no measured point is near it
+    /// (method `gtd` with interpolation; all `false` otherwise). Such voxels never become targets.
+    pub interpolated: Vec<bool>,
     /// Per point of `surface_cloud`, when the curvature stage ran (points outside the
     /// evaluated scope are [`NOT_EVALUATED`]).
     pub curvature: Option<Vec<PointCurvature>>,
@@ -296,7 +304,9 @@ impl Pipeline {
             .map(|s| grid.centre(s.index).z < c.matching.ground_threshold)
             .collect();
 
+        let interpolated = vec![false; scores.len()];
         let mut detection = Detection {
+            method: c.method,
             input_points: cloud.len(),
             dropped_non_finite,
             downsampled_points,
@@ -308,6 +318,7 @@ impl Pipeline {
             grid,
             scores,
             ground,
+            interpolated,
             curvature: None,
             curvature_evaluated: 0,
             combined: Vec::new(),
@@ -327,13 +338,20 @@ impl Pipeline {
         let c = &self.config;
         let cs = c.grid.voxel_size;
         let params = CurvatureParams {
-            radius: c.curvature.radius,
+            radius: c.curvature_radius(),
             min_neighbors: c.curvature.min_neighbors,
             k_min: c.curvature.k_min,
         };
         let pivots: Vec<DVec3> = d.scores.iter().map(|s| d.grid.centre(s.index)).collect();
         let gp: Vec<f64> = d.scores.iter().map(|s| s.graspability).collect();
         let threshold = c.matching.graspability_threshold;
+        // Ground and interpolated-only voxels never become targets.
+        let excluded: Vec<bool> = d
+            .ground
+            .iter()
+            .zip(&d.interpolated)
+            .map(|(&g, &i)| g || i)
+            .collect();
         let distance = c.curvature.peak_distance.unwrap_or(1.5 * cs);
         let curvature = match c.curvature.scope {
             CurvatureScope::All => gtd_convex::compute_curvature(&d.surface_cloud, &params),
@@ -341,7 +359,7 @@ impl Pipeline {
                 // A peak farther than `distance` from every graspable pivot cannot combine:
                 // evaluate only the surface near those pivots.
                 let graspable: Vec<DVec3> = (0..gp.len())
-                    .filter(|&i| gp[i] >= threshold && !d.ground[i])
+                    .filter(|&i| gp[i] >= threshold && !excluded[i])
                     .map(|i| pivots[i])
                     .collect();
                 gtd_convex::points_near(&d.surface_cloud, &graspable, distance).and_then(
@@ -371,12 +389,12 @@ impl Pipeline {
             .map(|(p, _)| *p)
             .collect();
         d.combined =
-            gtd_convex::combined_points(&pivots, &gp, &d.ground, &peaks, threshold, distance)
+            gtd_convex::combined_points(&pivots, &gp, &excluded, &peaks, threshold, distance)
                 .map_err(|e| stage_error("combined criterion")(&e))?;
         let candidates: Vec<usize> = match c.curvature.criterion {
             Criterion::Combined => d.combined.clone(),
             Criterion::Graspability => (0..gp.len())
-                .filter(|&i| gp[i] >= threshold && !d.ground[i])
+                .filter(|&i| gp[i] >= threshold && !excluded[i])
                 .collect(),
         };
         let palm_m = self

@@ -117,7 +117,7 @@ proptest! {
 fn results_do_not_depend_on_the_thread_count() {
     let cloud = terrain(7);
     let mut c = preset("scenario4-realtime").unwrap();
-    c.curvature.radius = 0.05;
+    c.curvature.radius = Some(0.05);
     let pipeline = Pipeline::new(c).unwrap();
     let on = |n: usize| {
         rayon::ThreadPoolBuilder::new()
@@ -199,7 +199,7 @@ fn flat_ground_is_flagged_and_domes_score() {
 fn candidate_scope_gives_the_same_targets_as_the_full_curvature_map() {
     let cloud = terrain(11);
     let mut all = preset("scenario4-prescan").unwrap();
-    all.curvature.radius = 0.05;
+    all.curvature.radius = Some(0.05);
     all.matching.ground_threshold = -1.0;
     let mut near = all.clone();
     near.curvature.scope = gtd_pipeline::CurvatureScope::Candidates;
