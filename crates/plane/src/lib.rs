@@ -37,6 +37,14 @@
 
 use glam::{DMat3, DVec3};
 
+mod gtd;
+pub use gtd::{
+    classify, lower_envelope_plane, terrain_frame_gtd, CloudKind, EnvelopePlane, GtdFramePolicy,
+    KindChoice, KindDecision, KindEvidence, ENVELOPE_KEEP_SIGMAS, ENVELOPE_MAX_ITERATIONS,
+    ENVELOPE_MIN_FRACTION, FAR_ORIGIN_RATIO, GRAZING_ELEVATION, INSIDE_SLAB_FRACTION,
+    MAX_VIEW_CONE_DEG, MOMENT_CONDITION_MIN, UP_CONDITION_MIN,
+};
+
 /// Relative eigenvalue tolerance for collinearity: the cloud is refused as collinear when the
 /// middle eigenvalue of the scatter matrix is at most this fraction of the largest one, i.e.
 /// when its RMS width across the line is below about 1e-5 of its RMS length. Rounding noise of
@@ -219,7 +227,7 @@ pub fn fit_plane(points: &[DVec3]) -> Result<Plane, PlaneError> {
 
 /// Two-pass mean: a first estimate, then the mean of the residuals, for full f64 precision even
 /// when the cloud lies far from the origin.
-fn mean(points: &[DVec3]) -> Result<DVec3, PlaneError> {
+pub(crate) fn mean(points: &[DVec3]) -> Result<DVec3, PlaneError> {
     let inv_n = 1.0 / points.len() as f64;
     // Summing p·(1/N) instead of p avoids overflow for coordinates near f64::MAX.
     let estimate = points.iter().fold(DVec3::ZERO, |acc, &p| acc + p * inv_n);
@@ -358,6 +366,9 @@ pub enum OrientationRule {
     Viewpoint,
     /// Up hint: z_T·up > 0.
     UpHint,
+    /// Method `gtd`, world frame with an ill-conditioned up hint (a wall): z_T toward the side
+    /// the terrain's protrusions point to (positive skewness of the offsets).
+    FreeSide,
 }
 
 /// The rule that actually chose x_T and y_T.
@@ -369,6 +380,9 @@ pub enum AxisRule {
     /// y_T = z_T × x_T; used when ‖r̂_CT × z_T‖ < [`CROSS_CONDITION_MIN`], and whenever the up
     /// hint oriented z_T (the viewpoint is then not a sensor and must not choose the yaw).
     InputAxisProjection,
+    /// Method `gtd`, world frame: x_T along the in-plane third moment Σ q·|q|² of the cloud
+    /// about its centroid, a direction that turns with the cloud (yaw invariance).
+    CloudMoment,
 }
 
 /// The terrain frame Σ_T expressed in the input frame (Eq. 2-19).
@@ -443,6 +457,18 @@ pub struct FrameDiagnostics {
     /// Fraction of the points lying beyond the viewpoint along the normal (0 for a sensor's
     /// own cloud); see [`VIEWPOINT_MAX_FRACTION_BEYOND`].
     pub fraction_beyond_viewpoint: f64,
+    /// Method `gtd`: the cloud kind the frame was built for (`None`: method `thesis`).
+    pub kind: Option<CloudKind>,
+    /// Method `gtd`: why that kind (`"forced"` when it was given).
+    pub kind_reason: &'static str,
+    /// Method `gtd`: the evidence for the kind or the orientation was weak.
+    pub weak_evidence: bool,
+    /// Method `gtd`, kind decided automatically: the figures it was decided on.
+    pub evidence: Option<KindEvidence>,
+    /// Method `gtd`: skewness of the offsets along z_T (positive: protrusions point to the sky).
+    pub skewness: Option<f64>,
+    /// Method `gtd`: the lower-envelope refit, once applied.
+    pub envelope: Option<EnvelopePlane>,
 }
 
 /// Fits the regression plane of `points` and builds the right-handed terrain frame on it
@@ -509,8 +535,10 @@ pub fn terrain_frame(
         OrientationRule::Viewpoint if viewpoint_offset < 0.0 => normal,
         OrientationRule::Viewpoint => -normal,
         // A plane exactly parallel to `up` keeps the canonical normal sign.
-        OrientationRule::UpHint if normal.dot(policy.up) < 0.0 => -normal,
-        OrientationRule::UpHint => normal,
+        OrientationRule::UpHint | OrientationRule::FreeSide if normal.dot(policy.up) < 0.0 => {
+            -normal
+        }
+        OrientationRule::UpHint | OrientationRule::FreeSide => normal,
     };
 
     let cross = to_centroid.cross(z_axis);
@@ -551,11 +579,17 @@ pub fn terrain_frame(
         rms_distance: (plane.eigenvalues[0] / points.len() as f64).sqrt(),
         tilt_from_input_z_rad: z_axis.z.clamp(-1.0, 1.0).acos(),
         fraction_beyond_viewpoint,
+        kind: None,
+        kind_reason: "",
+        weak_evidence: false,
+        evidence: None,
+        skewness: None,
+        envelope: None,
     };
     Ok((frame, diagnostics))
 }
 
-fn validate_policy(policy: &OrientationPolicy) -> Result<(), PlaneError> {
+pub(crate) fn validate_policy(policy: &OrientationPolicy) -> Result<(), PlaneError> {
     if !policy.viewpoint.is_finite() {
         return Err(PlaneError::InvalidPolicy {
             field: "viewpoint",

@@ -277,7 +277,7 @@ proptest! {
                     OrientationRule::Viewpoint => {
                         prop_assert!((frame.origin - viewpoint).dot(z) <= 0.0);
                     }
-                    OrientationRule::UpHint => prop_assert!(z.dot(up) >= 0.0),
+                    OrientationRule::UpHint | OrientationRule::FreeSide => prop_assert!(z.dot(up) >= 0.0),
                 }
                 prop_assert!(diagnostics.rms_distance.is_finite());
                 // Points map into the terrain frame and back.

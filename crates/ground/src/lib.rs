@@ -1,0 +1,459 @@
+//! The local ground surface of a terrain point cloud (method `gtd`, docs/METHOD.md "Ground").
+//!
+//! The thesis calls ground whatever lies below a fixed height in the terrain frame (the
+//! "zero-plane threshold" of Tab. 2-1). A floor that is slightly tilted against the regression
+//! plane, undulates or slopes is then partly "not ground", and the parts of it that stand out
+//! get scored as holds. This crate estimates the ground as a *surface* that follows slopes and
+//! gentle undulation but not the rocks on it, so that "ground" can mean "within a clearance of
+//! the local ground":
+//!
+//! 1. **Lower envelope on a grid.** The x-y extent of the cloud (terrain frame, z up) is cut
+//!    into square cells; each cell keeps a low quantile of its points' z
+//!    ([`GroundParams::quantile`], robust to single low outliers).
+//! 2. **Rolling paraboloid.** A morphological opening of that height field with a paraboloid
+//!    z = −d²/(2R) ([`GroundParams::radius`] R) over a square footprint of half-width
+//!    [`GroundParams::window`]: the ground is the highest surface that a paraboloid pushed up
+//!    from below can reach. Planes of any slope and bumps curved less than R are reproduced
+//!    exactly; anything narrower than twice the window or curved more tightly than R (rocks,
+//!    holds, boxes) is cut off, down to the floor around it. The opening is separable (rows,
+//!    then columns; erosion, then dilation): O(cells · window / cell).
+//! 3. **Fill.** Cells with no data within the footprint take the value of the nearest filled
+//!    cell (breadth-first, in index order).
+//!
+//! [`GroundSurface::height_at`] interpolates bilinearly between cell centres;
+//! [`GroundSurface::flags`] marks the points at most a clearance above the surface.
+//!
+//! ```rust
+//! use glam::DVec3;
+//! use gtd_ground::{GroundParams, GroundSurface};
+//!
+//! // A floor sloping 10 % with a 20 cm-high box in the middle.
+//! let mut points = Vec::new();
+//! for i in 0..60 {
+//!     for j in 0..60 {
+//!         let (x, y) = (f64::from(i) * 0.02, f64::from(j) * 0.02);
+//!         let on_box = (0.5..0.7).contains(&x) && (0.5..0.7).contains(&y);
+//!         points.push(DVec3::new(x, y, 0.1 * x + if on_box { 0.2 } else { 0.0 }));
+//!     }
+//! }
+//! let ground = GroundSurface::estimate(&points, &GroundParams::default())?;
+//! // The floor is followed, the box is not.
+//! assert!((ground.height_at(0.1, 0.1) - 0.01).abs() < 0.005);
+//! assert!((ground.height_at(0.6, 0.6) - 0.06).abs() < 0.005);
+//! let flags = ground.flags(&points, 0.03);
+//! let box_flagged = points.iter().zip(&flags).any(|(p, &g)| g && p.z > 0.1 * p.x + 0.1);
+//! assert!(!box_flagged);
+//! # Ok::<(), gtd_ground::GroundError>(())
+//! ```
+
+use std::collections::VecDeque;
+
+use glam::{DVec2, DVec3};
+
+/// Parameters of [`GroundSurface::estimate`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroundParams {
+    /// Cell size of the height grid [m].
+    pub cell: f64,
+    /// Curvature radius R of the rolling paraboloid [m]: bumps curved more tightly are objects.
+    pub radius: f64,
+    /// Half-width of the paraboloid's square footprint [m]: objects narrower than twice this are
+    /// lifted off the ground.
+    pub window: f64,
+    /// Quantile of the points' z kept per cell (0 = the minimum).
+    pub quantile: f64,
+    /// Largest grid accepted, in cells (checked before allocation).
+    pub max_cells: usize,
+}
+
+impl Default for GroundParams {
+    /// 4 cm cells, R = 1 m, a 0.5 m footprint, the 10 % quantile, 50 M cells.
+    fn default() -> Self {
+        Self {
+            cell: 0.04,
+            radius: 1.0,
+            window: 0.5,
+            quantile: 0.1,
+            max_cells: 50_000_000,
+        }
+    }
+}
+
+/// Why no ground surface could be estimated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GroundError {
+    /// No points.
+    #[error("points: the cloud is empty")]
+    Empty,
+    /// A point with a NaN or infinite coordinate.
+    #[error("points[{index}]: coordinate is not finite")]
+    NonFinite {
+        /// Index of the first such point.
+        index: usize,
+    },
+    /// A parameter out of range.
+    #[error("ground.{name}: {why}")]
+    Parameter {
+        /// The parameter.
+        name: &'static str,
+        /// What is wrong.
+        why: String,
+    },
+    /// The grid would exceed [`GroundParams::max_cells`].
+    #[error("ground grid of {cells} cells exceeds the budget of {budget} (increase ground.cell)")]
+    TooManyCells {
+        /// Cells the cloud's extent needs.
+        cells: u128,
+        /// The budget.
+        budget: usize,
+    },
+}
+
+/// A ground height field over the x-y extent of a cloud (terrain frame, z up).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroundSurface {
+    min: DVec2,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    /// Ground height per cell, row-major (y outer).
+    heights: Vec<f64>,
+}
+
+impl GroundSurface {
+    /// Estimates the ground of `points` (terrain frame: x-y along the terrain, z up).
+    ///
+    /// # Errors
+    /// [`GroundError`] for an empty cloud, a non-finite point, an invalid parameter or a grid
+    /// over budget.
+    pub fn estimate(points: &[DVec3], params: &GroundParams) -> Result<Self, GroundError> {
+        validate(params)?;
+        if points.is_empty() {
+            return Err(GroundError::Empty);
+        }
+        if let Some(index) = points.iter().position(|p| !p.is_finite()) {
+            return Err(GroundError::NonFinite { index });
+        }
+        let (min, max) = points.iter().fold(
+            (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(p.truncate()), hi.max(p.truncate())),
+        );
+        let cell = params.cell;
+        let span = |lo: f64, hi: f64| ((hi - lo) / cell).floor() + 1.0;
+        let (fx, fy) = (span(min.x, max.x), span(min.y, max.y));
+        let cells = fx * fy;
+        if !(cells.is_finite() && cells <= params.max_cells as f64) {
+            return Err(GroundError::TooManyCells {
+                cells: if cells.is_finite() {
+                    cells as u128
+                } else {
+                    u128::MAX
+                },
+                budget: params.max_cells,
+            });
+        }
+        let (nx, ny) = (fx as usize, fy as usize);
+        let index_of = |p: &DVec3| {
+            let i = (((p.x - min.x) / cell) as usize).min(nx - 1);
+            let j = (((p.y - min.y) / cell) as usize).min(ny - 1);
+            j * nx + i
+        };
+
+        // Counting sort of the z values by cell, then one quantile per cell.
+        let mut starts = vec![0usize; nx * ny + 1];
+        for p in points {
+            starts[index_of(p) + 1] += 1;
+        }
+        for k in 1..starts.len() {
+            starts[k] += starts[k - 1];
+        }
+        let mut fill = starts.clone();
+        let mut zs = vec![0.0; points.len()];
+        for p in points {
+            let c = index_of(p);
+            zs[fill[c]] = p.z;
+            fill[c] += 1;
+        }
+        let low: Vec<f64> = starts
+            .windows(2)
+            .map(|w| {
+                let slice = &mut zs[w[0]..w[1]];
+                if slice.is_empty() {
+                    return f64::INFINITY;
+                }
+                let k = ((slice.len() - 1) as f64 * params.quantile).floor() as usize;
+                let (_, v, _) = slice.select_nth_unstable_by(k, f64::total_cmp);
+                *v
+            })
+            .collect();
+
+        let reach = ((params.window / cell).ceil() as usize).max(1);
+        // Paraboloid drop per squared cell offset: a·d² with a = cell²/(2R).
+        let a = cell * cell / (2.0 * params.radius);
+        // Pad by the reach with empty cells, so that paraboloids may have their apex beyond the
+        // cloud's edge: a slope that rises to the edge is then reproduced, not cut like a crest.
+        let (px, py) = (nx + 2 * reach, ny + 2 * reach);
+        let mut padded = vec![f64::INFINITY; px * py];
+        for (j, row) in low.chunks_exact(nx).enumerate() {
+            let start = (j + reach) * px + reach;
+            padded[start..start + nx].copy_from_slice(row);
+        }
+        let eroded = morph_2d(&padded, px, py, reach, a, Morph::Erode);
+        let opened = morph_2d(&eroded, px, py, reach, a, Morph::Dilate);
+        let mut heights: Vec<f64> = (0..ny)
+            .flat_map(|j| {
+                let start = (j + reach) * px + reach;
+                opened[start..start + nx].iter().copied()
+            })
+            .collect();
+        // Cells with data keep at most their own low value (the opening is anti-extensive).
+        for (h, l) in heights.iter_mut().zip(&low) {
+            if *l != f64::INFINITY && *h > *l {
+                *h = *l;
+            }
+        }
+        fill_nearest(&mut heights, nx, ny);
+        Ok(Self {
+            min,
+            cell,
+            nx,
+            ny,
+            heights,
+        })
+    }
+
+    /// Ground height at (x, y): bilinear between cell centres, extended linearly over the half
+    /// cell beyond the outer centres (so slopes stay exact up to the cloud's edge), constant
+    /// farther out.
+    pub fn height_at(&self, x: f64, y: f64) -> f64 {
+        // Continuous cell coordinate of the point, and the pair of centres to interpolate from.
+        let axis = |v: f64, lo: f64, n: usize| {
+            let f = ((v - lo) / self.cell - 0.5).clamp(-0.5, n as f64 - 0.5);
+            let i0 = (f.floor().max(0.0) as usize).min(n.saturating_sub(2));
+            (i0, (i0 + 1).min(n - 1), f - i0 as f64)
+        };
+        if !(x.is_finite() && y.is_finite()) {
+            return f64::NAN;
+        }
+        let (i0, i1, tx) = axis(x, self.min.x, self.nx);
+        let (j0, j1, ty) = axis(y, self.min.y, self.ny);
+        let h = |i: usize, j: usize| self.heights[j * self.nx + i];
+        // a + (b − a)·t: exact where the heights are equal.
+        let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
+        let bottom = lerp(h(i0, j0), h(i1, j0), tx);
+        let top = lerp(h(i0, j1), h(i1, j1), tx);
+        lerp(bottom, top, ty)
+    }
+
+    /// Height of `p` above the ground surface.
+    pub fn height_above(&self, p: DVec3) -> f64 {
+        p.z - self.height_at(p.x, p.y)
+    }
+
+    /// Per point: at most `clearance` above the ground surface.
+    pub fn flags(&self, points: &[DVec3], clearance: f64) -> Vec<bool> {
+        points
+            .iter()
+            .map(|&p| self.height_above(p) <= clearance)
+            .collect()
+    }
+
+    /// Grid size in cells (x, y).
+    pub fn dims(&self) -> (usize, usize) {
+        (self.nx, self.ny)
+    }
+
+    /// Cell size [m].
+    pub fn cell(&self) -> f64 {
+        self.cell
+    }
+
+    /// x-y of the grid's minimum corner.
+    pub fn min_corner(&self) -> DVec2 {
+        self.min
+    }
+
+    /// Ground height per cell, row-major (y outer, x inner).
+    pub fn heights(&self) -> &[f64] {
+        &self.heights
+    }
+}
+
+fn validate(p: &GroundParams) -> Result<(), GroundError> {
+    let positive = |name, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(GroundError::Parameter {
+                name,
+                why: format!("must be a positive length in metres, got {v}"),
+            })
+        }
+    };
+    positive("cell", p.cell)?;
+    positive("radius", p.radius)?;
+    positive("window", p.window)?;
+    if !(0.0..=1.0).contains(&p.quantile) {
+        return Err(GroundError::Parameter {
+            name: "quantile",
+            why: format!("must be in [0, 1], got {}", p.quantile),
+        });
+    }
+    if p.window / p.cell > 1e6 {
+        return Err(GroundError::Parameter {
+            name: "window",
+            why: format!(
+                "{} m is more than a million cells of {} m",
+                p.window, p.cell
+            ),
+        });
+    }
+    Ok(())
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Morph {
+    /// min over the footprint of f(x + d) + a·d² (empty cells, +∞, are ignored).
+    Erode,
+    /// max over the footprint of g(x − d) − a·d² (cells without a value, +∞, are ignored).
+    Dilate,
+}
+
+/// The separable 2-D paraboloid erosion or dilation: rows, then columns.
+fn morph_2d(values: &[f64], nx: usize, ny: usize, reach: usize, a: f64, op: Morph) -> Vec<f64> {
+    let mut rows = vec![f64::INFINITY; values.len()];
+    for (src, dst) in values.chunks_exact(nx).zip(rows.chunks_exact_mut(nx)) {
+        morph_1d(src, dst, reach, a, op);
+    }
+    let mut out = vec![f64::INFINITY; values.len()];
+    let mut column = vec![0.0; ny];
+    let mut result = vec![0.0; ny];
+    for i in 0..nx {
+        for (j, c) in column.iter_mut().enumerate() {
+            *c = rows[j * nx + i];
+        }
+        morph_1d(&column, &mut result, reach, a, op);
+        for (j, r) in result.iter().enumerate() {
+            out[j * nx + i] = *r;
+        }
+    }
+    out
+}
+
+/// One line of [`morph_2d`]; `+∞` marks "no value" in input and output.
+fn morph_1d(src: &[f64], dst: &mut [f64], reach: usize, a: f64, op: Morph) {
+    let n = src.len();
+    for (i, d) in dst.iter_mut().enumerate() {
+        let lo = i.saturating_sub(reach);
+        let hi = (i + reach).min(n - 1);
+        let mut best: Option<f64> = None;
+        for (k, &v) in src.iter().enumerate().take(hi + 1).skip(lo) {
+            if v == f64::INFINITY {
+                continue;
+            }
+            let offset = k.abs_diff(i) as f64;
+            let candidate = match op {
+                Morph::Erode => v + a * offset * offset,
+                Morph::Dilate => v - a * offset * offset,
+            };
+            best = Some(match (best, op) {
+                (None, _) => candidate,
+                (Some(b), Morph::Erode) => b.min(candidate),
+                (Some(b), Morph::Dilate) => b.max(candidate),
+            });
+        }
+        *d = best.unwrap_or(f64::INFINITY);
+    }
+}
+
+/// Gives every cell without a value (+∞) the value of its nearest valued cell (4-neighbour
+/// breadth-first search from all valued cells, seeded in index order: deterministic).
+fn fill_nearest(values: &mut [f64], nx: usize, ny: usize) {
+    let mut queue: VecDeque<usize> = (0..values.len())
+        .filter(|&k| values[k] != f64::INFINITY)
+        .collect();
+    while let Some(k) = queue.pop_front() {
+        let (i, j) = (k % nx, k / nx);
+        let v = values[k];
+        let mut visit = |n: usize| {
+            if values[n] == f64::INFINITY {
+                values[n] = v;
+                queue.push_back(n);
+            }
+        };
+        if i > 0 {
+            visit(k - 1);
+        }
+        if i + 1 < nx {
+            visit(k + 1);
+        }
+        if j > 0 {
+            visit(k - nx);
+        }
+        if j + 1 < ny {
+            visit(k + nx);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn errors_name_the_fault() {
+        let p = GroundParams::default();
+        assert_eq!(GroundSurface::estimate(&[], &p), Err(GroundError::Empty));
+        let bad = [DVec3::ZERO, DVec3::new(f64::NAN, 0.0, 0.0)];
+        assert_eq!(
+            GroundSurface::estimate(&bad, &p),
+            Err(GroundError::NonFinite { index: 1 })
+        );
+        let e =
+            GroundSurface::estimate(&[DVec3::ZERO], &GroundParams { cell: -1.0, ..p }).unwrap_err();
+        assert!(e.to_string().contains("ground.cell"), "{e}");
+        let far = [DVec3::ZERO, DVec3::new(1e9, 1e9, 0.0)];
+        assert!(matches!(
+            GroundSurface::estimate(&far, &p),
+            Err(GroundError::TooManyCells { .. })
+        ));
+    }
+
+    #[test]
+    fn single_point_gives_a_flat_ground_at_its_height() {
+        let g = GroundSurface::estimate(&[DVec3::new(1.0, 2.0, 0.3)], &GroundParams::default())
+            .unwrap();
+        assert_eq!(g.dims(), (1, 1));
+        assert_eq!(g.height_at(5.0, -3.0), 0.3);
+    }
+
+    #[test]
+    fn holes_are_filled_from_the_nearest_cell() {
+        let mut v = vec![f64::INFINITY; 9];
+        v[0] = 1.0;
+        v[8] = 2.0;
+        fill_nearest(&mut v, 3, 3);
+        assert!(v.iter().all(|x| x.is_finite()));
+        assert_eq!(v[1], 1.0);
+        assert_eq!(v[7], 2.0);
+    }
+
+    #[test]
+    fn one_dimensional_opening_reproduces_a_line_and_cuts_a_spike() {
+        let line: Vec<f64> = (0..20).map(|i| 0.3 * f64::from(i)).collect();
+        let mut eroded = vec![0.0; 20];
+        let mut opened = vec![0.0; 20];
+        morph_1d(&line, &mut eroded, 4, 0.01, Morph::Erode);
+        morph_1d(&eroded, &mut opened, 4, 0.01, Morph::Dilate);
+        // Away from the ends (within the reach of an end the line looks like a crest: the
+        // estimator pads the grid for that reason).
+        for (a, b) in line.iter().zip(&opened).skip(4).take(12) {
+            assert!((a - b).abs() < 1e-12);
+        }
+        let mut spike = vec![0.0; 20];
+        spike[10] = 5.0;
+        morph_1d(&spike, &mut eroded, 4, 0.01, Morph::Erode);
+        morph_1d(&eroded, &mut opened, 4, 0.01, Morph::Dilate);
+        assert!(opened[10] < 0.1);
+    }
+}

@@ -1,0 +1,127 @@
+//! Invariants of the ground surface: planes reproduced at any slope, objects cut off, gentle
+//! undulation followed, independence of point order and of a vertical shift.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use glam::DVec3;
+use gtd_ground::{GroundParams, GroundSurface};
+use proptest::prelude::*;
+
+/// A 2 m × 2 m jittered lattice at 1 cm with height `f(x, y)`.
+fn sample(seed: u64, f: impl Fn(f64, f64) -> f64) -> Vec<DVec3> {
+    let mut state = seed | 1;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut points = Vec::new();
+    for i in 0..200 {
+        for j in 0..200 {
+            let x = f64::from(i) * 0.01 + (next() - 0.5) * 0.008;
+            let y = f64::from(j) * 0.01 + (next() - 0.5) * 0.008;
+            points.push(DVec3::new(x, y, f(x, y)));
+        }
+    }
+    points
+}
+
+/// A dome of radius `r` centred at (cx, cy) on top of `floor`.
+fn dome(x: f64, y: f64, cx: f64, cy: f64, r: f64) -> f64 {
+    (r * r - (x - cx).powi(2) - (y - cy).powi(2))
+        .max(0.0)
+        .sqrt()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+
+    #[test]
+    fn planes_of_any_slope_are_reproduced_and_flagged(
+        seed in 1u64..10_000,
+        slope_deg in 0.0f64..30.0,
+        azimuth in 0.0f64..std::f64::consts::TAU,
+        offset in -2.0f64..2.0,
+    ) {
+        let g = slope_deg.to_radians().tan();
+        let (gx, gy) = (g * azimuth.cos(), g * azimuth.sin());
+        let points = sample(seed, |x, y| offset + gx * x + gy * y);
+        let params = GroundParams::default();
+        let ground = GroundSurface::estimate(&points, &params).unwrap();
+        // A cell's low quantile lies below its centre by at most half a cell diagonal of slope.
+        let tolerance = params.cell * g * 0.75 + 1e-9;
+        for p in &points {
+            prop_assert!(ground.height_above(*p).abs() <= tolerance + 1e-12,
+                "{} above at {p}", ground.height_above(*p));
+        }
+        prop_assert!(ground.flags(&points, 0.03).iter().all(|&f| f));
+    }
+
+    #[test]
+    fn rocks_are_cut_off_and_the_floor_under_them_kept(
+        seed in 1u64..10_000,
+        slope_deg in 0.0f64..15.0,
+        r in 0.06f64..0.35,
+    ) {
+        let g = slope_deg.to_radians().tan();
+        let floor = move |x: f64, _y: f64| g * x + 0.02 * (x * 2.0).sin();
+        let points = sample(seed, |x, y| floor(x, y) + dome(x, y, 1.0, 1.0, r));
+        let ground = GroundSurface::estimate(&points, &GroundParams::default()).unwrap();
+        let flags = ground.flags(&points, 0.03);
+        let mut floor_points = 0;
+        let mut floor_flagged = 0;
+        for (p, &f) in points.iter().zip(&flags) {
+            let above_floor = p.z - floor(p.x, p.y);
+            if above_floor == 0.0 {
+                floor_points += 1;
+                floor_flagged += usize::from(f);
+            }
+            // Nothing more than 5 cm above the floor (the clearance and the paraboloid's reach
+            // under a rock of up to 0.7 m) is ground.
+            if above_floor > 0.03 + r * r / 2.0 + 0.01 {
+                prop_assert!(!f, "rock point {p} ({above_floor} above the floor) flagged");
+            }
+        }
+        prop_assert!(floor_flagged as f64 >= 0.99 * floor_points as f64,
+            "{floor_flagged} of {floor_points} floor points flagged");
+    }
+
+    #[test]
+    fn point_order_and_vertical_shift_do_not_matter(seed in 1u64..10_000, shift in -5.0f64..5.0) {
+        let points = sample(seed, |x, y| 0.1 * x + dome(x, y, 0.7, 1.2, 0.2));
+        let params = GroundParams::default();
+        let a = GroundSurface::estimate(&points, &params).unwrap();
+        let mut reversed = points.clone();
+        reversed.reverse();
+        let b = GroundSurface::estimate(&reversed, &params).unwrap();
+        prop_assert_eq!(&a, &b);
+        let shifted: Vec<DVec3> = points.iter().map(|p| *p + DVec3::Z * shift).collect();
+        let c = GroundSurface::estimate(&shifted, &params).unwrap();
+        for (ha, hc) in a.heights().iter().zip(c.heights()) {
+            prop_assert!((hc - ha - shift).abs() < 1e-9);
+        }
+    }
+}
+
+#[test]
+fn gentle_undulation_is_ground_a_mound_of_the_gripper_s_size_is_not() {
+    // Waves of 3 cm amplitude and 1.5 m wavelength: curved far less than R = 1 m.
+    let wave = |x: f64, y: f64| 0.03 * (x * std::f64::consts::TAU / 1.5).sin() * (y * 2.0).cos();
+    let points = sample(5, |x, y| wave(x, y) + 0.5 * dome(x, y, 1.0, 1.0, 0.2));
+    let ground = GroundSurface::estimate(&points, &GroundParams::default()).unwrap();
+    let flags = ground.flags(&points, 0.03);
+    let (mut floor, mut flagged) = (0, 0);
+    for (p, &f) in points.iter().zip(&flags) {
+        if p.z == wave(p.x, p.y) {
+            floor += 1;
+            flagged += usize::from(f);
+        }
+        if p.z - wave(p.x, p.y) > 0.08 {
+            assert!(!f, "{p}");
+        }
+    }
+    assert!(
+        flagged as f64 >= 0.99 * floor as f64,
+        "{flagged} of {floor}"
+    );
+}
