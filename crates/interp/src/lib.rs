@@ -61,6 +61,11 @@ pub struct InterpOptions {
     /// Maximum triangle edge length in metres; triangles with a longer edge are not used.
     /// `None` (the default) uses every triangle, as the thesis does.
     pub max_edge: Option<f64>,
+    /// Largest x-y distance in metres from a grid node to the nearest input point; farther
+    /// nodes are not created (method `gtd`: interpolation never invents terrain far from the
+    /// data, see [`point_spacing`] for the default the pipeline derives). `None` (the thesis):
+    /// no limit.
+    pub max_gap: Option<f64>,
     /// Largest number of grid nodes (inside and outside the hull) that may be allocated;
     /// a larger grid is refused with [`InterpError::NodeBudgetExceeded`].
     pub max_nodes: usize,
@@ -75,6 +80,7 @@ impl Default for InterpOptions {
         Self {
             spacing: None,
             max_edge: None,
+            max_gap: None,
             max_nodes: DEFAULT_MAX_NODES,
         }
     }
@@ -91,8 +97,12 @@ pub struct Interpolation {
     /// Number of grid nodes along x and y, (n_x, n_y).
     pub grid_dims: (usize, usize),
     /// Grid nodes that got no value: outside the convex hull, or only in triangles refused by
-    /// [`InterpOptions::max_edge`]. `points.len() + nodes_outside == n_x · n_y`.
+    /// [`InterpOptions::max_edge`], or farther than [`InterpOptions::max_gap`] from every input
+    /// point. `points.len() + nodes_outside == n_x · n_y`.
     pub nodes_outside: usize,
+    /// Of `nodes_outside`, the nodes inside a usable triangle but dropped by
+    /// [`InterpOptions::max_gap`].
+    pub nodes_too_far: usize,
 }
 
 /// Why the interpolation could not be computed.
@@ -268,6 +278,33 @@ pub fn interpolate(
     let (nx, ny) = (nodes_x as usize, nodes_y as usize);
     let total = nx.checked_mul(ny).ok_or(budget_error)?;
 
+    // Nodes within max_gap of an input point (x-y), marked before the vertices move into
+    // the triangulation.
+    let near = options.max_gap.map(|gap| {
+        let mut near = vec![false; total];
+        let reach = (gap / spacing).floor();
+        let gap_sq = gap * gap;
+        for v in &vertices {
+            let (px, py) = (v.position.x, v.position.y);
+            let ci = ((px - min.x) / spacing).round();
+            let cj = ((py - min.y) / spacing).round();
+            let i_range = (ci - reach - 1.0).max(0.0) as usize
+                ..=((ci + reach + 1.0).max(0.0) as usize).min(nx - 1);
+            let j_range = (cj - reach - 1.0).max(0.0) as usize
+                ..=((cj + reach + 1.0).max(0.0) as usize).min(ny - 1);
+            for j in j_range {
+                let dy = grid_coordinate(min.y, spacing, j as i64) - py;
+                for i in i_range.clone() {
+                    let dx = grid_coordinate(min.x, spacing, i as i64) - px;
+                    if dx * dx + dy * dy <= gap_sq {
+                        near[j * nx + i] = true;
+                    }
+                }
+            }
+        }
+        near
+    });
+
     let triangulation = triangulate(vertices)?;
     if triangulation.num_inner_faces() == 0 {
         return Err(InterpError::Collinear { distinct });
@@ -294,6 +331,15 @@ pub fn interpolate(
         rasterize_triangle(&grid, [a, b, c], &mut z_values);
     }
 
+    let mut nodes_too_far = 0;
+    if let Some(near) = &near {
+        for (z, &is_near) in z_values.iter_mut().zip(near) {
+            if !is_near && !z.is_nan() {
+                *z = f64::NAN;
+                nodes_too_far += 1;
+            }
+        }
+    }
     let mut nodes = Vec::with_capacity(total.min(points.len().saturating_mul(2)));
     for (j, row) in (0_i64..).zip(z_values.chunks_exact(nx)) {
         let y = grid_coordinate(min.y, spacing, j);
@@ -309,8 +355,59 @@ pub fn interpolate(
         spacing,
         grid_dims: (nx, ny),
         nodes_outside,
+        nodes_too_far,
     })
 }
+
+/// The x-y spacing of a cloud's points over the area they actually cover [m]: the points are
+/// binned in square cells of the Eq. 3-5 spacing of their bounding box, and
+/// s = sqrt(occupied cells · cell² / N). Unlike Eq. 3-5 itself it does not grow with holes in
+/// the cloud (a blind area under a robot). Method `gtd` bounds interpolation at
+/// [`GAP_SPACINGS`] · s. Returns `None` for fewer than 3 points or a degenerate extent.
+///
+/// ```rust
+/// use glam::DVec3;
+/// // A 1 cm lattice over two 0.5 m squares 1 m apart: the spacing stays 1 cm.
+/// let points: Vec<DVec3> = (0..5000)
+///     .map(|k| {
+///         let (i, j) = (k % 50, k / 50);
+///         let x = f64::from(i) * 0.01 + if j >= 50 { 1.5 } else { 0.0 };
+///         DVec3::new(x, f64::from(j % 50) * 0.01, 0.0)
+///     })
+///     .collect();
+/// let s = gtd_interp::point_spacing(&points).unwrap();
+/// assert!((s - 0.01).abs() < 0.003, "{s}");
+/// ```
+pub fn point_spacing(points: &[DVec3]) -> Option<f64> {
+    if points.len() < 3 {
+        return None;
+    }
+    let (min, max) = points.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let (wx, wy) = (max.x - min.x, max.y - min.y);
+    let cell = eq_3_5_spacing(points.len(), wx, wy) * 2.0;
+    if !(cell.is_finite() && cell > 0.0 && min.is_finite() && max.is_finite()) {
+        return None;
+    }
+    let nx = (wx / cell).floor() as u64 + 1;
+    let mut cells: Vec<u64> = points
+        .iter()
+        .map(|p| {
+            let i = ((p.x - min.x) / cell) as u64;
+            let j = ((p.y - min.y) / cell) as u64;
+            j * nx + i
+        })
+        .collect();
+    cells.sort_unstable();
+    cells.dedup();
+    Some((cells.len() as f64 * cell * cell / points.len() as f64).sqrt())
+}
+
+/// Method `gtd`: interpolation nodes farther than this many [`point_spacing`]s from every
+/// measured point are not created (a gap up to twice that is still bridged).
+pub const GAP_SPACINGS: f64 = 6.0;
 
 /// Eq. 3-5: GS = 1 / sqrt(N/(w_x·w_y) · 5/3), evaluated as sqrt(w_x)·sqrt(w_y)·sqrt(3/(5N))
 /// (the same value) so that w_x·w_y cannot overflow.
@@ -520,7 +617,11 @@ fn distance_sq(p: Point2<f64>, q: Point2<f64>) -> f64 {
 }
 
 fn validate_options(options: &InterpOptions) -> Result<(), InterpError> {
-    for (field, value) in [("spacing", options.spacing), ("max_edge", options.max_edge)] {
+    for (field, value) in [
+        ("spacing", options.spacing),
+        ("max_edge", options.max_edge),
+        ("max_gap", options.max_gap),
+    ] {
         if let Some(value) = value {
             if !(value.is_finite() && value > 0.0) {
                 return Err(InterpError::InvalidOption { field, value });

@@ -341,3 +341,45 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(6))]
+
+    /// Method `gtd`: with `max_gap`, no node lies farther than it from an input point, and a
+    /// blind disc in the middle of a ring-shaped scan (a robot's own shadow) is not filled.
+    #[test]
+    fn max_gap_bounds_the_distance_to_measured_points(
+        seed in 1u64..10_000,
+        blind in 0.3f64..0.6,
+        gap_spacings in 2.0f64..6.0,
+    ) {
+        let mut rng = TestRng(seed);
+        let mut cloud = Vec::new();
+        while cloud.len() < 3000 {
+            let (x, y) = (rng.uniform() * 2.0 - 1.0, rng.uniform() * 2.0 - 1.0);
+            if x * x + y * y >= blind * blind {
+                cloud.push(DVec3::new(x, y, 0.05 * x - 0.02 * y));
+            }
+        }
+        let spacing = gtd_interp::point_spacing(&cloud).unwrap();
+        // The ring's own spacing, not inflated by the hole: ~ 2 m / sqrt(3000) = 3.7 cm.
+        prop_assert!(spacing < 0.045, "{spacing}");
+        let gap = gap_spacings * spacing;
+        let options = InterpOptions { max_gap: Some(gap), ..InterpOptions::default() };
+        let result = interpolate(&cloud, &options).unwrap();
+        prop_assert!(result.nodes_too_far > 0);
+        for node in &result.points {
+            let nearest = cloud
+                .iter()
+                .map(|p| (p.x - node.x).hypot(p.y - node.y))
+                .fold(f64::INFINITY, f64::min);
+            prop_assert!(nearest <= gap * (1.0 + 1e-12), "node {node} is {nearest} from the data");
+            // Planes are still reproduced exactly.
+            prop_assert!((node.z - (0.05 * node.x - 0.02 * node.y)).abs() < 1e-12);
+        }
+        // Without the bound, the blind disc is filled.
+        let filled = interpolate(&cloud, &InterpOptions::default()).unwrap();
+        prop_assert!(filled.points.iter().any(|n| n.x.hypot(n.y) < blind - gap));
+        prop_assert!(result.points.iter().all(|n| n.x.hypot(n.y) >= blind - gap));
+    }
+}

@@ -119,6 +119,9 @@ pub struct PreprocessConfig {
     pub interp_spacing: Option<f64>,
     /// Triangles with a longer edge are not used for interpolation [m].
     pub interp_max_edge: Option<f64>,
+    /// Method `gtd`: no interpolated node farther than this from a measured point [m]; default
+    /// `gtd_interp::GAP_SPACINGS` (6) times the cloud's point spacing.
+    pub interp_max_gap: Option<f64>,
 }
 
 /// How z_T of the terrain frame is oriented (SPEC stage 3).
@@ -271,6 +274,7 @@ impl Default for PreprocessConfig {
             interpolate: false,
             interp_spacing: None,
             interp_max_edge: None,
+            interp_max_gap: None,
         }
     }
 }
@@ -454,6 +458,7 @@ impl Config {
                 "preprocess.interp_max_edge",
                 self.preprocess.interp_max_edge,
             ),
+            ("preprocess.interp_max_gap", self.preprocess.interp_max_gap),
             ("curvature.peak_distance", self.curvature.peak_distance),
             (
                 "curvature.cluster_tolerance",

@@ -7,11 +7,14 @@ use glam::DVec3;
 use gtd_convex::{CurvatureParams, PointCurvature, SurfaceClass};
 use gtd_mask::{GripperMask, MaskModel};
 use gtd_matcher::{MatchParams, PivotScore};
-use gtd_plane::{FrameDiagnostics, OrientationMode, OrientationPolicy, TerrainFrame};
+use gtd_plane::{
+    CloudKind, FrameDiagnostics, GtdFramePolicy, KindChoice, OrientationMode, OrientationPolicy,
+    TerrainFrame,
+};
 use gtd_voxel::VoxelGrid;
 
 use crate::config::{
-    Config, Criterion, CurvatureScope, MaskModelName, Method, OrientationModeName,
+    CloudKindName, Config, Criterion, CurvatureScope, MaskModelName, Method, OrientationModeName,
 };
 use crate::{stage_error, PipelineError};
 
@@ -85,6 +88,8 @@ pub struct Detection {
     /// Per pivot: the voxel holds only interpolated surface, no measured point is near it
     /// (method `gtd` with interpolation; all `false` otherwise). Such voxels never become targets.
     pub interpolated: Vec<bool>,
+    /// Method `gtd`: the local ground surface the `ground` flags were taken from (terrain frame).
+    pub ground_surface: Option<gtd_ground::GroundSurface>,
     /// Per point of `surface_cloud`, when the curvature stage ran (points outside the
     /// evaluated scope are [`NOT_EVALUATED`]).
     pub curvature: Option<Vec<PointCurvature>>,
@@ -123,6 +128,41 @@ impl Detection {
     pub fn total_ms(&self) -> f64 {
         self.timings.iter().map(|t| t.ms).sum()
     }
+}
+
+/// Where a cloud came from (the rig's is in the robot frame, z up).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Source {
+    Cloud,
+    Rig,
+}
+
+/// Per pivot: no voxel of its 3×3×3 neighbourhood holds a measured point, so the pivot stands
+/// on interpolated surface only.
+fn interpolated_only(
+    grid: &VoxelGrid,
+    scores: &[PivotScore],
+    measured: &[DVec3],
+    cell_budget: u64,
+) -> Result<Vec<bool>, PipelineError> {
+    let mut occupied = VoxelGrid::empty(grid.origin(), grid.voxel_size(), grid.dims(), cell_budget)
+        .map_err(|e| stage_error("interpolation flags")(&e))?;
+    for &p in measured {
+        if let Some([i, j, k]) = grid.index_of(p) {
+            occupied
+                .set(i, j, k, true)
+                .map_err(|e| stage_error("interpolation flags")(&e))?;
+        }
+    }
+    Ok(scores
+        .iter()
+        .map(|s| {
+            let [i, j, k] = s.index.map(|v| v as i64);
+            !(-1..=1).any(|dk| {
+                (-1..=1).any(|dj| (-1..=1).any(|di| occupied.get_signed(i + di, j + dj, k + dk)))
+            })
+        })
+        .collect())
 }
 
 /// The detector: a validated config and the gripper mask built from it.
@@ -204,7 +244,9 @@ impl Pipeline {
     }
 
     /// Runs the real-time case: merges the rig's depth images into one robot-frame cloud
-    /// (SPEC stages 1–2), then [`Pipeline::run`]. The merge time is reported as stage `merge`.
+    /// (SPEC stages 1–2), then the stages of [`Pipeline::run`]; in method `gtd` the terrain
+    /// frame uses the robot's up (+z, REP-103) and x axis. The merge time is reported as stage
+    /// `merge`.
     ///
     /// # Errors
     /// Any stage's error.
@@ -216,7 +258,7 @@ impl Pipeline {
         let start = Instant::now();
         let cloud = gtd_merge::merge(rig, images).map_err(|e| stage_error("merge")(&e))?;
         let merge_ms = start.elapsed().as_secs_f64() * 1e3;
-        let mut detection = self.run(&cloud)?;
+        let mut detection = self.run_cloud(&cloud, Source::Rig)?;
         detection.timings.insert(
             0,
             StageTime {
@@ -233,6 +275,10 @@ impl Pipeline {
     /// [`PipelineError::Stage`] naming the stage that refused the input (too few points, grid
     /// over budget, …).
     pub fn run(&self, cloud: &[DVec3]) -> Result<Detection, PipelineError> {
+        self.run_cloud(cloud, Source::Cloud)
+    }
+
+    fn run_cloud(&self, cloud: &[DVec3], source: Source) -> Result<Detection, PipelineError> {
         let c = &self.config;
         let cs = c.grid.voxel_size;
         let mut clock = Clock::new();
@@ -254,32 +300,23 @@ impl Pipeline {
         }
         clock.lap("filter");
 
-        let points = if c.preprocess.downsample {
-            gtd_merge::voxel_downsample(&finite, cs).map_err(|e| stage_error("downsample")(&e))?
-        } else {
-            finite.into_owned()
+        let (frame, frame_diagnostics, terrain_cloud) = match c.method {
+            Method::Thesis => self.thesis_frame(finite, &mut clock)?,
+            Method::Gtd => self.gtd_frame(finite, source, &mut clock)?,
         };
-        let downsampled_points = points.len();
-        clock.lap("downsample");
-
-        let policy = OrientationPolicy {
-            mode: match c.orientation.mode {
-                OrientationModeName::Auto => OrientationMode::Auto,
-                OrientationModeName::Viewpoint => OrientationMode::Viewpoint,
-                OrientationModeName::Up => OrientationMode::UpHint,
-            },
-            viewpoint: DVec3::from_array(c.orientation.viewpoint),
-            up: DVec3::from_array(c.orientation.up),
-        };
-        let (frame, frame_diagnostics) =
-            gtd_plane::terrain_frame(&points, &policy).map_err(|e| stage_error("plane fit")(&e))?;
-        let terrain_cloud = frame.to_terrain_all(&points);
-        clock.lap("plane");
+        let downsampled_points = terrain_cloud.len();
 
         let (surface_cloud, interp_spacing) = if c.preprocess.interpolate {
+            let max_gap = match c.method {
+                Method::Thesis => None,
+                Method::Gtd => c.preprocess.interp_max_gap.or_else(|| {
+                    gtd_interp::point_spacing(&terrain_cloud).map(|s| gtd_interp::GAP_SPACINGS * s)
+                }),
+            };
             let options = gtd_interp::InterpOptions {
                 spacing: c.preprocess.interp_spacing,
                 max_edge: c.preprocess.interp_max_edge,
+                max_gap,
                 ..gtd_interp::InterpOptions::default()
             };
             let interp = gtd_interp::interpolate(&terrain_cloud, &options)
@@ -299,12 +336,40 @@ impl Pipeline {
             .map_err(|e| stage_error("matching")(&e))?;
         clock.lap("matching");
 
-        let ground: Vec<bool> = scores
-            .iter()
-            .map(|s| grid.centre(s.index).z < c.matching.ground_threshold)
-            .collect();
+        let (ground, ground_surface) = match c.method {
+            Method::Thesis => (
+                scores
+                    .iter()
+                    .map(|s| grid.centre(s.index).z < c.matching.ground_threshold)
+                    .collect(),
+                None,
+            ),
+            Method::Gtd => {
+                let surface = gtd_ground::GroundSurface::estimate(
+                    &terrain_cloud,
+                    &gtd_ground::GroundParams {
+                        cell: c.ground_cell(),
+                        radius: c.ground.radius,
+                        window: c.ground.window,
+                        ..gtd_ground::GroundParams::default()
+                    },
+                )
+                .map_err(|e| stage_error("ground")(&e))?;
+                let clearance = c.ground_clearance()?;
+                let flags = scores
+                    .iter()
+                    .map(|s| surface.height_above(grid.centre(s.index)) <= clearance)
+                    .collect();
+                (flags, Some(surface))
+            }
+        };
+        let interpolated = match (c.method, interp_spacing) {
+            (Method::Gtd, Some(_)) => {
+                interpolated_only(&grid, &scores, &terrain_cloud, c.grid.cell_budget)?
+            }
+            _ => vec![false; scores.len()],
+        };
 
-        let interpolated = vec![false; scores.len()];
         let mut detection = Detection {
             method: c.method,
             input_points: cloud.len(),
@@ -319,6 +384,7 @@ impl Pipeline {
             scores,
             ground,
             interpolated,
+            ground_surface,
             curvature: None,
             curvature_evaluated: 0,
             combined: Vec::new(),
@@ -332,6 +398,110 @@ impl Pipeline {
         }
         detection.timings = clock.timings;
         Ok(detection)
+    }
+
+    /// Method `thesis`: downsampling in the input frame, then the regression plane and the
+    /// orientation rule of SPEC stage 3.
+    fn thesis_frame(
+        &self,
+        finite: Cow<[DVec3]>,
+        clock: &mut Clock,
+    ) -> Result<(TerrainFrame, FrameDiagnostics, Vec<DVec3>), PipelineError> {
+        let c = &self.config;
+        let points = if c.preprocess.downsample {
+            gtd_merge::voxel_downsample(&finite, c.grid.voxel_size)
+                .map_err(|e| stage_error("downsample")(&e))?
+        } else {
+            finite.into_owned()
+        };
+        clock.lap("downsample");
+        let policy = OrientationPolicy {
+            mode: match c.orientation.mode {
+                OrientationModeName::Auto => OrientationMode::Auto,
+                OrientationModeName::Viewpoint => OrientationMode::Viewpoint,
+                OrientationModeName::Up => OrientationMode::UpHint,
+            },
+            viewpoint: DVec3::from_array(c.orientation.viewpoint),
+            up: DVec3::from_array(c.orientation.up),
+        };
+        let (frame, diagnostics) =
+            gtd_plane::terrain_frame(&points, &policy).map_err(|e| stage_error("plane fit")(&e))?;
+        let terrain = frame.to_terrain_all(&points);
+        clock.lap("plane");
+        Ok((frame, diagnostics, terrain))
+    }
+
+    /// Method `gtd` (docs/METHOD.md "Frame"): the cloud kind and the frame from every finite
+    /// point, downsampling in that frame (leaves that move with the cloud), then the
+    /// lower-envelope refit. The rig's cloud is downsampled first (speed; it needs no motion
+    /// invariance, its frame is the robot's).
+    fn gtd_frame(
+        &self,
+        finite: Cow<[DVec3]>,
+        source: Source,
+        clock: &mut Clock,
+    ) -> Result<(TerrainFrame, FrameDiagnostics, Vec<DVec3>), PipelineError> {
+        let c = &self.config;
+        let cs = c.grid.voxel_size;
+        let kind = match (source, c.orientation.mode, c.orientation.kind) {
+            (_, OrientationModeName::Up, _)
+            | (_, OrientationModeName::Auto, CloudKindName::World) => {
+                KindChoice::Forced(CloudKind::World)
+            }
+            (_, OrientationModeName::Viewpoint, _)
+            | (_, OrientationModeName::Auto, CloudKindName::Sensor) => {
+                KindChoice::Forced(CloudKind::Sensor)
+            }
+            (Source::Rig, OrientationModeName::Auto, CloudKindName::Auto) => {
+                KindChoice::Forced(CloudKind::Robot)
+            }
+            (Source::Cloud, OrientationModeName::Auto, CloudKindName::Auto) => KindChoice::Auto,
+        };
+        let policy = GtdFramePolicy {
+            kind,
+            viewpoint: DVec3::from_array(c.orientation.viewpoint),
+            up: DVec3::from_array(c.orientation.up),
+        };
+        let downsample = |points: &[DVec3]| {
+            if c.preprocess.downsample {
+                gtd_merge::voxel_downsample(points, cs).map_err(|e| stage_error("downsample")(&e))
+            } else {
+                Ok(points.to_vec())
+            }
+        };
+        let plane_error = |e: gtd_plane::PlaneError| stage_error("plane fit")(&e);
+        let (frame, mut diagnostics, terrain) = if source == Source::Rig {
+            let points = downsample(&finite)?;
+            clock.lap("downsample");
+            let (frame, diagnostics) =
+                gtd_plane::terrain_frame_gtd(&points, &policy).map_err(plane_error)?;
+            let terrain = frame.to_terrain_all(&points);
+            clock.lap("plane");
+            (frame, diagnostics, terrain)
+        } else {
+            let (frame, diagnostics) =
+                gtd_plane::terrain_frame_gtd(&finite, &policy).map_err(plane_error)?;
+            let terrain = frame.to_terrain_all(&finite);
+            drop(finite);
+            clock.lap("plane");
+            let terrain = downsample(&terrain)?;
+            clock.lap("downsample");
+            (frame, diagnostics, terrain)
+        };
+        let envelope = gtd_plane::lower_envelope_plane(&terrain, DVec3::Z).map_err(plane_error)?;
+        // Turn the frame onto the envelope's normal; the points are turned in terrain
+        // coordinates (not through the input frame: survey offsets would round them).
+        let local = gtd_plane::tilt_rotation(envelope.plane.normal);
+        let inverse = local.transpose();
+        let terrain: Vec<DVec3> = terrain.iter().map(|&p| inverse * p).collect();
+        let frame = TerrainFrame {
+            origin: frame.origin,
+            rotation: frame.rotation * local,
+        };
+        diagnostics.envelope = Some(envelope);
+        diagnostics.tilt_from_input_z_rad = frame.z_axis().z.clamp(-1.0, 1.0).acos();
+        clock.lap("envelope");
+        Ok((frame, diagnostics, terrain))
     }
 
     fn targets(&self, d: &mut Detection, clock: &mut Clock) -> Result<(), PipelineError> {

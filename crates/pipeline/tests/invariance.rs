@@ -172,6 +172,8 @@ fn config_errors_name_the_key() {
 fn flat_ground_is_flagged_and_domes_score() {
     let cloud = terrain(3);
     let mut c = config(true);
+    // The zero-plane threshold and this stage order are method `thesis`'s.
+    c.method = gtd_pipeline::Method::Thesis;
     c.matching.ground_threshold = -0.01;
     let d = run(c, &cloud);
     assert!(d.ground.iter().any(|g| *g));

@@ -243,7 +243,7 @@ impl Default for GtdFramePolicy {
 
 /// The method-`gtd` terrain frame of `points` (input frame): kind, orientation, origin and yaw
 /// as described in the module docs. The plane is the least-squares one; refine it with
-/// [`lower_envelope_plane`] and [`TerrainFrame::tilted_to`].
+/// [`lower_envelope_plane`] and [`tilt_rotation`].
 ///
 /// ```rust
 /// use glam::DVec3;
@@ -295,7 +295,15 @@ pub fn terrain_frame_gtd(
                 .then(a.z.total_cmp(&b.z))
         })
         .ok_or(PlaneError::Empty)?;
-    let local: Vec<DVec3> = points.iter().map(|&p| p - origin).collect();
+    // Sorted, so that every sum below runs in an order that depends on the point set alone:
+    // the frame is the same bits whatever the order of the input, and it stays a continuous
+    // function of the points (a rotated cloud gives the rotated frame to rounding).
+    let mut local: Vec<DVec3> = points.iter().map(|&p| p - origin).collect();
+    local.sort_unstable_by(|a, b| {
+        a.x.total_cmp(&b.x)
+            .then(a.y.total_cmp(&b.y))
+            .then(a.z.total_cmp(&b.z))
+    });
     let plane_local = fit_plane(&local)?;
     let n = plane_local.normal;
     let viewpoint = policy.viewpoint - origin;
@@ -513,17 +521,11 @@ pub fn lower_envelope_plane(points: &[DVec3], up: DVec3) -> Result<EnvelopePlane
     })
 }
 
-impl TerrainFrame {
-    /// This frame turned (about its origin, by the smallest rotation) so that z_T becomes
-    /// `normal`, given in this frame's coordinates; x_T keeps its direction as far as possible.
-    pub fn tilted_to(&self, normal: DVec3) -> TerrainFrame {
-        let z_local = normal.normalize();
-        let x_local = (DVec3::X - DVec3::X.dot(z_local) * z_local).normalize();
-        let y_local = z_local.cross(x_local);
-        let local = DMat3::from_cols(x_local, y_local, z_local);
-        TerrainFrame {
-            origin: self.origin,
-            rotation: self.rotation * local,
-        }
-    }
+/// The rotation, in a frame's own coordinates, that turns its z axis onto `normal` by the
+/// smallest rotation and keeps its x axis as far as possible: the columns of the new axes.
+/// `frame.rotation * tilt_rotation(n)` is the tilted frame; points turn with its transpose.
+pub fn tilt_rotation(normal: DVec3) -> DMat3 {
+    let z = normal.normalize();
+    let x = (DVec3::X - DVec3::X.dot(z) * z).normalize();
+    DMat3::from_cols(x, z.cross(x), z)
 }

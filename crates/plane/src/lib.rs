@@ -38,6 +38,7 @@
 use glam::{DMat3, DVec3};
 
 mod gtd;
+pub use gtd::tilt_rotation;
 pub use gtd::{
     classify, lower_envelope_plane, terrain_frame_gtd, CloudKind, EnvelopePlane, GtdFramePolicy,
     KindChoice, KindDecision, KindEvidence, ENVELOPE_KEEP_SIGMAS, ENVELOPE_MAX_ITERATIONS,

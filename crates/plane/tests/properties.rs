@@ -361,3 +361,48 @@ fn up_hint_maps_keep_the_input_x_axis() {
     assert!(frame.x_axis().dot(DVec3::X) > 0.999, "{:?}", frame.x_axis());
     assert!(frame.z_axis().dot(DVec3::Z) > 0.999);
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+
+    /// Method `gtd`: the frame of a world-frame cloud is the same bits whatever the order of
+    /// the points, and moves with the cloud under exact translations.
+    #[test]
+    fn gtd_frame_ignores_point_order_and_follows_translations(
+        seed in 1u64..10_000,
+        t in (-1000i32..1000, -1000i32..1000, 0i32..40),
+    ) {
+        let mut state = seed | 1;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let q = |v: f64| (v * 1048576.0).round() / 1048576.0;
+        let points: Vec<DVec3> = (0..2000)
+            .map(|_| {
+                let (x, y) = (next() * 2.0, next() * 1.3);
+                let rock = (0.04 - (x - 0.6).powi(2) - (y - 0.5).powi(2)).max(0.0).sqrt();
+                DVec3::new(q(x), q(y), q(rock + 0.002 * next()))
+            })
+            .collect();
+        let policy = gtd_plane::GtdFramePolicy::default();
+        let (a, da) = gtd_plane::terrain_frame_gtd(&points, &policy).unwrap();
+        prop_assert_eq!(da.kind, Some(gtd_plane::CloudKind::World));
+        prop_assert!(a.z_axis().z > 0.99);
+        let mut reversed = points.clone();
+        reversed.reverse();
+        let (b, _) = gtd_plane::terrain_frame_gtd(&reversed, &policy).unwrap();
+        prop_assert_eq!(a, b);
+        // Whole metres and 1/1024 m steps: exactly representable, so the translation is exact.
+        let shift = DVec3::new(f64::from(t.0), f64::from(t.1), f64::from(t.2) / 1024.0);
+        let moved: Vec<DVec3> = points.iter().map(|p| *p + shift).collect();
+        let (c, _) = gtd_plane::terrain_frame_gtd(&moved, &policy).unwrap();
+        prop_assert_eq!(a.rotation, c.rotation);
+        prop_assert_eq!(a.origin + shift, c.origin);
+        for (p, m) in points.iter().zip(&moved) {
+            prop_assert_eq!(a.to_terrain(*p), c.to_terrain(*m));
+        }
+    }
+}
