@@ -1,6 +1,8 @@
 //! `cargo xtask fixtures check|regen`: golden fixtures of the primitive-shape scenario
 //! (thesis Sec. 4.2.1) in two cases — a pre-scanned map (surface sampling, fixed seed and
-//! density) and a real-time view (the SCAR-E rig at a fixed pose among the shapes).
+//! density) and a real-time view (the SCAR-E rig at a fixed pose among the shapes) — for each
+//! method: `prescan/`, `realtime/` are method `thesis` (bit for bit the thesis's algorithm),
+//! `gtd-prescan/`, `gtd-realtime/` method `gtd`.
 //!
 //! Per case, `fixtures/<case>/summary.json` holds a reviewable per-shape summary and
 //! `fixtures/<case>/map.txt.gz` the full Graspability Map quantized to 1/1000 (`i j k q g`
@@ -15,7 +17,7 @@ use std::path::PathBuf;
 use flate2::read::GzDecoder;
 use flate2::write::GzEncoder;
 use gtd_cli::scenario::{shape_summaries, ShapeSummary};
-use gtd_pipeline::{Detection, Pipeline};
+use gtd_pipeline::{Detection, Method, Pipeline};
 use gtd_scene::Scene;
 use serde_json::{json, Value};
 
@@ -71,31 +73,30 @@ fn quantize(d: &Detection) -> QuantizedMap {
         .collect()
 }
 
-fn detect(cloud: &[glam::DVec3]) -> Result<Detection, String> {
-    // The golden fixtures are of method `thesis`, bit for bit.
+fn detect(cloud: &[glam::DVec3], method: Method) -> Result<Detection, String> {
     let mut config = gtd_pipeline::preset("scenario1").map_err(|e| e.to_string())?;
-    config.method = gtd_pipeline::Method::Thesis;
+    config.method = method;
     Pipeline::new(config)
         .and_then(|p| p.run(cloud))
         .map_err(|e| e.to_string())
 }
 
-/// Computes both cases.
+/// The cases: (directory, method).
+pub const CASES: [(&str, Method); 4] = [
+    ("prescan", Method::Thesis),
+    ("realtime", Method::Thesis),
+    ("gtd-prescan", Method::Gtd),
+    ("gtd-realtime", Method::Gtd),
+];
+
+/// Computes every case.
 pub fn compute() -> Result<Vec<CaseResult>, String> {
     let scene = Scene::primitives();
-    let mut out = Vec::new();
-
-    let cloud = scene
+    let prescan_cloud = scene
         .sample_surface(PRESCAN_DENSITY, 0.0, PRESCAN_SEED)
         .map_err(|e| e.to_string())?;
-    let d = detect(&cloud)?;
-    let input =
+    let prescan_input =
         format!("primitives sampled at {PRESCAN_DENSITY} points/m², seed {PRESCAN_SEED}, no noise");
-    out.push(CaseResult {
-        name: "prescan",
-        summary: summary_json("prescan", &input, &d, &shape_summaries(&scene, &d)),
-        map: quantize(&d),
-    });
 
     let rig = gtd_merge::Rig::scar_e();
     let [x, y, z, roll, pitch, yaw] = REALTIME_POSE;
@@ -107,15 +108,24 @@ pub fn compute() -> Result<Vec<CaseResult>, String> {
         .iter()
         .map(|p| pose.transform_point(*p))
         .collect();
-    let d = detect(&world)?;
-    let input = format!(
+    let realtime_input = format!(
         "primitives seen by the scar-e rig at pose {REALTIME_POSE:?} (x, y, z, roll, pitch, yaw)"
     );
-    out.push(CaseResult {
-        name: "realtime",
-        summary: summary_json("realtime", &input, &d, &shape_summaries(&scene, &d)),
-        map: quantize(&d),
-    });
+
+    let mut out = Vec::new();
+    for (name, method) in CASES {
+        let (cloud, input) = if name.ends_with("prescan") {
+            (&prescan_cloud, &prescan_input)
+        } else {
+            (&world, &realtime_input)
+        };
+        let d = detect(cloud, method)?;
+        out.push(CaseResult {
+            name,
+            summary: summary_json(name, input, &d, &shape_summaries(&scene, &d)),
+            map: quantize(&d),
+        });
+    }
     Ok(out)
 }
 
@@ -329,7 +339,7 @@ mod tests {
             "fixtures/ is {} bytes",
             fixtures_size()
         );
-        for case in ["prescan", "realtime"] {
+        for (case, _) in CASES {
             let (summary, map) = read_stored(case).unwrap();
             let same = CaseResult {
                 name: "x",

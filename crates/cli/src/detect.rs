@@ -285,6 +285,16 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
         }
     };
     let (detection, reader_dropped, read_ms) = detection;
+    let diag = &detection.frame_diagnostics;
+    if diag.weak_evidence && !a.quiet {
+        eprintln!(
+            "warning: the terrain frame rests on weak evidence (cloud kind `{}`: {}; tilt {:.1}° from the input z); \
+             if the map looks upside down, pass --cloud-kind world|sensor, --up or --viewpoint",
+            diag.kind.map_or("?", |k| k.name()),
+            diag.kind_reason,
+            diag.tilt_from_input_z_rad.to_degrees()
+        );
+    }
     progress.set("writing maps");
     let map_inputs = MapInputs {
         input_label: &input_label,

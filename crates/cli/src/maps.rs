@@ -126,11 +126,19 @@ fn columns<R>(rows: &[R]) -> Columns<'_, R> {
 
 /// The graspability map as a PLY vertex table.
 pub fn graspability_table(d: &Detection, frame: FrameChoice) -> PlyTable {
-    let rows: Vec<(DVec3, &_, bool)> = d
+    let rows: Vec<(DVec3, &_, bool, bool)> = d
         .scores
         .iter()
         .zip(&d.ground)
-        .map(|(s, &ground)| (to_frame(d, frame, d.grid.centre(s.index)), s, ground))
+        .zip(&d.interpolated)
+        .map(|((s, &ground), &interp)| {
+            (
+                to_frame(d, frame, d.grid.centre(s.index)),
+                s,
+                ground,
+                interp,
+            )
+        })
         .collect();
     let table = columns(&rows)
         .position_and_colour(
@@ -142,6 +150,7 @@ pub fn graspability_table(d: &Detection, frame: FrameChoice) -> PlyTable {
         .i32("ssv", |r| r.1.ssv as usize)
         .i32("gsv", |r| r.1.gsv as usize)
         .u8("ground", |r| u8::from(r.2))
+        .u8("interp", |r| u8::from(r.3))
         .i32("i", |r| r.1.index[0])
         .i32("j", |r| r.1.index[1])
         .i32("k", |r| r.1.index[2]);
@@ -282,7 +291,37 @@ pub fn report_json(m: &MapInputs) -> Value {
             "axis_rule": format!("{:?}", diag.axis_rule).to_lowercase(),
             "rms_distance_to_plane": diag.rms_distance,
             "tilt_from_input_z_deg": diag.tilt_from_input_z_rad.to_degrees(),
+            "cloud_kind": diag.kind.map(|k| k.name()),
+            "kind_reason": diag.kind.map(|_| diag.kind_reason),
+            "weak_evidence": diag.weak_evidence,
+            "evidence": diag.evidence.map(|e| json!({
+                "distance_ratio": e.distance_ratio,
+                "elevation": e.elevation,
+                "fraction_beyond_viewpoint": e.fraction_beyond,
+                "view_cone_deg": e.view_cone_deg,
+                "up_alignment": e.up_alignment,
+            })),
+            "skewness": diag.skewness,
+            "lower_envelope": diag.envelope.map(|e| json!({
+                "kept_fraction": e.kept_fraction,
+                "iterations": e.iterations,
+                "tilt_from_least_squares_deg": e.tilt_from_least_squares_rad.to_degrees(),
+            })),
         },
+        "method": d.method.name(),
+        "ground": match &d.ground_surface {
+            Some(g) => json!({
+                "rule": "local ground surface",
+                "clearance": c.ground_clearance().ok(),
+                "cell": g.cell(),
+                "cells": [g.dims().0, g.dims().1],
+            }),
+            None => json!({
+                "rule": "zero-plane threshold",
+                "threshold": c.matching.ground_threshold,
+            }),
+        },
+        "interpolated_pivots": d.interpolated.iter().filter(|i| **i).count(),
         "interpolation_spacing": d.interp_spacing,
         "grid": {
             "dimensions": d.grid.dims(),

@@ -356,7 +356,7 @@ pub fn terrain_frame_gtd(
                 (input_axis_seed(z_axis), AxisRule::InputAxisProjection)
             }
         }
-        CloudKind::World => match moment_direction(&local, plane_local.centroid, z_axis) {
+        CloudKind::World => match world_yaw(&local, plane_local.centroid, z_axis) {
             Some(d) => (d, AxisRule::CloudMoment),
             None => (input_axis_seed(z_axis), AxisRule::InputAxisProjection),
         },
@@ -398,6 +398,92 @@ fn input_axis_seed(z_axis: DVec3) -> DVec3 {
     } else {
         project(DVec3::Y)
     }
+}
+
+/// The yaw of a world-frame map: x_T along a side of the smallest-area rectangle around the
+/// cloud's footprint (so a rectangular field keeps its own axes and the grids stay tight),
+/// the side among the four directions that is nearest the in-plane third moment (so the choice
+/// turns with the cloud). `None` when the cloud is too symmetric for the moment to decide.
+fn world_yaw(local: &[DVec3], centroid: DVec3, z_axis: DVec3) -> Option<DVec3> {
+    let moment = moment_direction(local, centroid, z_axis)?;
+    let e1 = input_axis_seed(z_axis).normalize();
+    let e2 = z_axis.cross(e1);
+    let hull = convex_hull(local.iter().map(|&p| {
+        let d = p - centroid;
+        (d.dot(e1), d.dot(e2))
+    }));
+    let side = min_area_side(&hull).map_or(moment, |(u, v)| e1 * u + e2 * v);
+    let perpendicular = z_axis.cross(side);
+    [side, perpendicular, -side, -perpendicular]
+        .into_iter()
+        .max_by(|a, b| a.dot(moment).total_cmp(&b.dot(moment)))
+}
+
+/// Convex hull (counter-clockwise, monotone chain) of 2-D points.
+fn convex_hull(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
+    let mut xy: Vec<(f64, f64)> = points.collect();
+    xy.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    xy.dedup();
+    if xy.len() < 3 {
+        return xy;
+    }
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut hull: Vec<(f64, f64)> = Vec::with_capacity(2 * xy.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let push = |p: (f64, f64), hull: &mut Vec<(f64, f64)>| {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        };
+        if pass == 0 {
+            for &p in &xy {
+                push(p, &mut hull);
+            }
+        } else {
+            for &p in xy.iter().rev() {
+                push(p, &mut hull);
+            }
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// Unit direction of the hull edge whose bounding rectangle has the smallest area.
+fn min_area_side(hull: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let n = hull.len();
+    if n < 3 {
+        return None;
+    }
+    let mut best: Option<(f64, (f64, f64))> = None;
+    for k in 0..n {
+        let (a, b) = (hull[k], hull[(k + 1) % n]);
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let length = dx.hypot(dy);
+        if length == 0.0 {
+            continue;
+        }
+        let (ux, uy) = (dx / length, dy / length);
+        let (mut lo_u, mut hi_u, mut lo_v, mut hi_v) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for &(x, y) in hull {
+            let (u, v) = (x * ux + y * uy, -x * uy + y * ux);
+            lo_u = lo_u.min(u);
+            hi_u = hi_u.max(u);
+            lo_v = lo_v.min(v);
+            hi_v = hi_v.max(v);
+        }
+        let area = (hi_u - lo_u) * (hi_v - lo_v);
+        if !matches!(best, Some((a, _)) if a <= area) {
+            best = Some((area, (ux, uy)));
+        }
+    }
+    best.map(|(_, d)| d)
 }
 
 /// The in-plane third moment Σ q·|q|² of the points about their centroid (q = in-plane part):

@@ -381,8 +381,9 @@ pub enum AxisRule {
     /// y_T = z_T × x_T; used when ‖r̂_CT × z_T‖ < [`CROSS_CONDITION_MIN`], and whenever the up
     /// hint oriented z_T (the viewpoint is then not a sensor and must not choose the yaw).
     InputAxisProjection,
-    /// Method `gtd`, world frame: x_T along the in-plane third moment Σ q·|q|² of the cloud
-    /// about its centroid, a direction that turns with the cloud (yaw invariance).
+    /// Method `gtd`, world frame: x_T along a side of the smallest-area rectangle around the
+    /// cloud's footprint, the one of the four directions nearest the in-plane third moment
+    /// Σ q·|q|² about the centroid: directions that turn with the cloud (yaw invariance).
     CloudMoment,
 }
 
