@@ -98,6 +98,26 @@ pub enum IoError {
         /// What is wrong.
         message: String,
     },
+    /// The path is not a regular file (a FIFO, device, socket or directory): refused before
+    /// opening, since reading one may block forever or never end.
+    #[error("not a regular file ({kind}): give a cloud, image or config file")]
+    NotRegularFile {
+        /// What the path is (`FIFO`, `character device`, `directory`, …).
+        kind: String,
+    },
+    /// A header declares more points (or pixels) than the budget allows; refused from the
+    /// header, before decoding or allocating.
+    #[error("{what}: {declared} exceeds the budget of {limit} ({parameter}; raise it if the machine has the memory)")]
+    OverBudget {
+        /// What was counted (`PCD POINTS`, `PLY element vertex`, `depth pixels`, …).
+        what: String,
+        /// The count the header declares.
+        declared: u64,
+        /// The budget in force.
+        limit: u64,
+        /// The parameter that sets the budget (`max_points`).
+        parameter: String,
+    },
     /// The content is neither PCD nor PLY.
     #[error("unrecognised point cloud format: {message}")]
     UnknownFormat {

@@ -92,6 +92,10 @@ pub struct PointCloud {
     /// `0xAARRGGBB` integer whatever their declared TYPE. PLY: every scalar vertex property, plus
     /// a packed `rgb` built from `uchar` `red`/`green`/`blue`.
     pub extra: Vec<(String, Vec<f64>)>,
+    /// Whether any of x, y, z was stored as a 32-bit float (24-bit significand: at a magnitude
+    /// of 10⁶ m neighbouring values are 6 cm apart). Callers that bin coordinates finely check
+    /// the precision against their resolution (see [`f32_spacing`]).
+    pub f32_coordinates: bool,
 }
 
 impl PointCloud {
@@ -114,13 +118,155 @@ impl PointCloud {
     }
 }
 
+/// Default point budget: as many points (three `f64`, 24 bytes each) as fit in the 1 GiB the
+/// voxel grid's default cell budget allows for occupancy bits, 44,739,242 points. The largest
+/// cloud of this project has 1.4 M points.
+pub const DEFAULT_MAX_POINTS: usize = (1 << 30) / 24;
+
+/// Limits the readers enforce from the header, before decoding or allocating.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReadLimits {
+    /// Most points (PCD `POINTS`, PLY vertex count, depth pixels of a rig) accepted.
+    pub max_points: usize,
+}
+
+impl Default for ReadLimits {
+    fn default() -> Self {
+        ReadLimits {
+            max_points: DEFAULT_MAX_POINTS,
+        }
+    }
+}
+
+impl ReadLimits {
+    /// Refuses `declared` (what a header says) when it exceeds [`ReadLimits::max_points`].
+    ///
+    /// # Errors
+    /// [`IoError::OverBudget`] naming `what` and the `max_points` parameter.
+    pub fn check_points(&self, what: &str, declared: u64) -> Result<(), IoError> {
+        if declared > self.max_points as u64 {
+            return Err(IoError::OverBudget {
+                what: what.to_string(),
+                declared,
+                limit: self.max_points as u64,
+                parameter: "max_points".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Distance between neighbouring `f32` values at magnitude `magnitude` (the unit in the last
+/// place): the finest position an `f32` coordinate can hold there.
+///
+/// ```rust
+/// assert_eq!(gtd_io::f32_spacing(1.0), f64::from(f32::EPSILON));
+/// assert_eq!(gtd_io::f32_spacing(4.0e6), 0.25);
+/// ```
+pub fn f32_spacing(magnitude: f64) -> f64 {
+    let m = magnitude.abs();
+    if !m.is_finite() || m < f64::from(f32::MIN_POSITIVE) {
+        return f64::from(f32::MIN_POSITIVE);
+    }
+    // 2^(floor(log2 m) - 23)
+    let exponent = m.log2().floor();
+    2f64.powf(exponent - 23.0)
+}
+
+/// Strips a UTF-8 byte order mark (some Windows editors write one).
+pub(crate) fn strip_bom(bytes: &[u8]) -> &[u8] {
+    bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes)
+}
+
+/// Reads a whole file after checking that it is a regular file: a FIFO would block forever and
+/// a device such as `/dev/zero` would never end, so both (and directories, sockets) are refused
+/// before the file is opened, with [`IoError::NotRegularFile`] naming the file.
+///
+/// ```rust
+/// let err = gtd_io::read_regular_file(std::path::Path::new("/dev/zero")).unwrap_err();
+/// assert!(matches!(err.root(), gtd_io::IoError::NotRegularFile { .. }));
+/// ```
+pub fn read_regular_file(path: &Path) -> Result<Vec<u8>, IoError> {
+    use std::io::Read;
+    let not_regular = |meta: &std::fs::Metadata| {
+        let kind = file_kind(&meta.file_type());
+        IoError::NotRegularFile { kind }.with_path(path)
+    };
+    let meta = std::fs::metadata(path).with_path(path)?;
+    if !meta.is_file() {
+        return Err(not_regular(&meta));
+    }
+    let mut file = std::fs::File::open(path).with_path(path)?;
+    // The path may have been swapped between the check and the open.
+    let meta = file.metadata().with_path(path)?;
+    if !meta.is_file() {
+        return Err(not_regular(&meta));
+    }
+    let mut bytes = Vec::with_capacity(usize::try_from(meta.len()).unwrap_or(0));
+    file.read_to_end(&mut bytes).with_path(path)?;
+    Ok(bytes)
+}
+
+/// [`read_regular_file`] as UTF-8 text, a leading byte order mark removed.
+///
+/// # Errors
+/// As [`read_regular_file`], or [`IoError::Io`] when the file is not UTF-8.
+pub fn read_regular_text(path: &Path) -> Result<String, IoError> {
+    let bytes = read_regular_file(path)?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        IoError::Io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        ))
+        .with_path(path)
+    })?;
+    Ok(match text.strip_prefix('\u{feff}') {
+        Some(rest) => rest.to_string(),
+        None => text,
+    })
+}
+
+fn file_kind(t: &std::fs::FileType) -> String {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "FIFO".into();
+        }
+        if t.is_char_device() {
+            return "character device".into();
+        }
+        if t.is_block_device() {
+            return "block device".into();
+        }
+        if t.is_socket() {
+            return "socket".into();
+        }
+    }
+    if t.is_dir() {
+        "directory".into()
+    } else {
+        "not a file".into()
+    }
+}
+
 /// Reads a point cloud from bytes, recognising PLY by its `ply` magic line and PCD by its
 /// header keywords.
 pub fn read_cloud(bytes: &[u8]) -> Result<PointCloud, IoError> {
+    read_cloud_with(bytes, &ReadLimits::default())
+}
+
+/// [`read_cloud`] with explicit limits.
+///
+/// # Errors
+/// [`IoError::OverBudget`] when the header declares more than `limits.max_points` points, any
+/// reader error otherwise.
+pub fn read_cloud_with(bytes: &[u8], limits: &ReadLimits) -> Result<PointCloud, IoError> {
+    let bytes = strip_bom(bytes);
     if ply::looks_like_ply(bytes) {
-        read_ply_cloud(bytes)
+        ply::read_ply_cloud_with(bytes, limits)
     } else if pcd::looks_like_pcd(bytes) {
-        read_pcd(bytes)
+        pcd::read_pcd_with(bytes, limits)
     } else {
         Err(IoError::UnknownFormat {
             message: "neither a `ply` magic line nor a PCD header keyword at the start".into(),
@@ -148,18 +294,26 @@ pub fn read_cloud(bytes: &[u8]) -> Result<PointCloud, IoError> {
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn read_cloud_file(path: &Path) -> Result<PointCloud, IoError> {
+    read_cloud_file_with(path, &ReadLimits::default())
+}
+
+/// [`read_cloud_file`] with explicit limits; non-regular files are refused before opening.
+///
+/// # Errors
+/// [`IoError::NotRegularFile`], [`IoError::OverBudget`] or any reader error, naming the file.
+pub fn read_cloud_file_with(path: &Path, limits: &ReadLimits) -> Result<PointCloud, IoError> {
     let extension = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
+    let bytes = read_regular_file(path)?;
+    let bytes = strip_bom(&bytes);
     match extension.as_deref() {
-        Some("pcd") => read_pcd_file(path),
-        Some("ply") => read_ply_file(path),
-        _ => {
-            let bytes = std::fs::read(path).with_path(path)?;
-            read_cloud(&bytes).with_path(path)
-        }
+        Some("pcd") => pcd::read_pcd_with(bytes, limits),
+        Some("ply") => ply::read_ply_cloud_with(bytes, limits),
+        _ => read_cloud_with(bytes, limits),
     }
+    .with_path(path)
 }
 
 #[cfg(test)]

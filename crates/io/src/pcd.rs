@@ -13,7 +13,7 @@ use std::path::Path;
 use glam::{DQuat, DVec3};
 
 use crate::column::{push_f32_ascii, push_f64_ascii};
-use crate::{Column, IoError, PointCloud, Viewpoint, WithPath};
+use crate::{Column, IoError, PointCloud, ReadLimits, Viewpoint, WithPath};
 
 /// Largest `uncompressed_size` a `binary_compressed` section may declare (4 GiB − 1 is all a
 /// `u32` holds anyway; this keeps a 2 GiB ceiling on what one file can make us allocate).
@@ -449,8 +449,10 @@ fn parse_header(bytes: &[u8]) -> Result<Header, IoError> {
             count: field_count,
         });
     }
-    for (i, f) in parsed.iter().enumerate() {
-        if !is_padding_name(&f.name) && parsed.iter().take(i).any(|g| g.name == f.name) {
+    // A set, not a scan of the earlier fields: 10⁵ FIELDS must not take 10¹⁰ comparisons.
+    let mut seen = std::collections::HashSet::with_capacity(parsed.len());
+    for f in &parsed {
+        if !is_padding_name(&f.name) && !seen.insert(f.name.as_str()) {
             return Err(field_err(&f.name, "declared twice in FIELDS"));
         }
     }
@@ -961,10 +963,32 @@ fn parse_packed_colour(field: &Field, token: &str) -> Option<f64> {
 /// # Ok::<(), gtd_io::IoError>(())
 /// ```
 pub fn read_pcd(bytes: &[u8]) -> Result<PointCloud, IoError> {
+    read_pcd_with(bytes, &ReadLimits::default())
+}
+
+/// [`read_pcd`] with explicit limits: a `POINTS` (or `WIDTH × HEIGHT`) above
+/// `limits.max_points` is refused from the header, before any decoding or allocation.
+///
+/// # Errors
+/// [`IoError::OverBudget`], or any error of [`read_pcd`].
+pub fn read_pcd_with(bytes: &[u8], limits: &ReadLimits) -> Result<PointCloud, IoError> {
+    let bytes = crate::strip_bom(bytes);
     let header = parse_header(bytes)?;
+    limits.check_points("PCD POINTS", header.points as u64)?;
     let data = bytes.get(header.data_start..).unwrap_or_default();
-    // Capacity is bounded by the input size, whatever the header claims.
-    let capacity = header.points.min(data.len() / 2 + 1);
+    // Capacity is bounded by the input size, whatever the header claims: every kept column
+    // value takes at least two bytes of input (ascii) or one (compressed).
+    let kept_columns = 1 + header
+        .fields
+        .iter()
+        .filter(|f| !is_padding_name(&f.name) && f.count == 1)
+        .count();
+    let capacity = header.points.min(data.len() / (2 * kept_columns) + 1);
+    let f32_coordinates = header
+        .xyz
+        .iter()
+        .filter_map(|&i| header.fields.get(i))
+        .any(|f| f.ty.kind == Kind::Float && f.ty.size == 4);
     let mut sink = Sink::new(&header, capacity);
     match header.data {
         DataKind::Ascii => decode_ascii(&header, data, &mut sink)?,
@@ -979,12 +1003,14 @@ pub fn read_pcd(bytes: &[u8]) -> Result<PointCloud, IoError> {
         dropped_non_finite: sink.dropped,
         fields: header.fields.into_iter().map(|f| f.name).collect(),
         extra: sink.extra,
+        f32_coordinates,
     })
 }
 
-/// Reads a PCD file; errors name the file.
+/// Reads a PCD file (a regular file only, see [`crate::read_regular_file`]); errors name the
+/// file.
 pub fn read_pcd_file(path: &Path) -> Result<PointCloud, IoError> {
-    let bytes = std::fs::read(path).with_path(path)?;
+    let bytes = crate::read_regular_file(path)?;
     read_pcd(&bytes).with_path(path)
 }
 
@@ -1281,6 +1307,13 @@ mod tests {
 
     fn message(bytes: &[u8]) -> String {
         read_pcd(bytes).unwrap_err().to_string()
+    }
+
+    fn unlimited_message(bytes: &[u8]) -> String {
+        let limits = ReadLimits {
+            max_points: usize::MAX,
+        };
+        read_pcd_with(bytes, &limits).unwrap_err().to_string()
     }
 
     #[test]
@@ -1742,12 +1775,20 @@ mod tests {
             } else {
                 file.extend_from_slice(b"1 2 3\n");
             }
+            // The default point budget refuses it from the header ...
             let m = message(&file);
+            assert!(
+                m.starts_with("PCD POINTS: 4000000000 exceeds the budget"),
+                "{m}"
+            );
+            // ... and without a budget the byte count does.
+            let m = unlimited_message(&file);
             assert!(m.starts_with(&format!("PCD data ({kind})")), "{m}");
         }
         // Organized: WIDTH × HEIGHT overflowing u32.
         let file = b"FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nWIDTH 4294967295\nHEIGHT 4294967295\nDATA binary\n";
-        assert!(message(file).contains("PCD data (binary)"));
+        assert!(message(file).contains("exceeds the budget"));
+        assert!(unlimited_message(file).contains("PCD data (binary)"));
     }
 
     #[test]

@@ -2,7 +2,8 @@
 //!
 //! The reader handles `ascii`, `binary_little_endian` and `binary_big_endian`, classic and
 //! sized type names, and skips every other element (faces, edges, …) and list property
-//! correctly. Reading stops after the vertex element: what follows it is not validated.
+//! correctly. Binary reading stops after the vertex element; ASCII data is read one row per
+//! line to the end, and a row with too many values or rows beyond the counts are errors.
 
 use std::io::Write;
 use std::path::Path;
@@ -10,7 +11,7 @@ use std::path::Path;
 use glam::DVec3;
 
 use crate::column::{decode_count, ColumnData};
-use crate::{Column, IoError, PointCloud, ScalarType, WithPath};
+use crate::{Column, IoError, PointCloud, ReadLimits, ScalarType, WithPath};
 
 /// Encoding of the data section a PLY writer produces.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -135,6 +136,7 @@ fn data_err(element: &str, message: impl Into<String>) -> IoError {
 
 /// Whether `bytes` starts with the PLY magic line.
 pub(crate) fn looks_like_ply(bytes: &[u8]) -> bool {
+    let bytes = crate::strip_bom(bytes);
     bytes.starts_with(b"ply\n") || bytes.starts_with(b"ply\r\n")
 }
 
@@ -153,6 +155,9 @@ fn parse_header(bytes: &[u8]) -> Result<Header, IoError> {
     }
     let mut encoding = None;
     let mut elements: Vec<Element> = Vec::new();
+    // Sets, not scans: 10⁵ `element` or `property` lines must not take 10¹⁰ comparisons.
+    let mut element_names: std::collections::HashSet<String> = std::collections::HashSet::new();
+    let mut property_names: std::collections::HashSet<String> = std::collections::HashSet::new();
     let mut comments = Vec::new();
     let mut pos = 0usize;
     let mut line_no = 0usize;
@@ -224,12 +229,13 @@ fn parse_header(bytes: &[u8]) -> Result<Header, IoError> {
                             format!("element `{name}`: `{count}` is not a count"),
                         )
                     })?;
-                if elements.iter().any(|e| e.name == name) {
+                if !element_names.insert(name.to_string()) {
                     return Err(header_err(
                         line_no,
                         format!("element `{name}` declared twice"),
                     ));
                 }
+                property_names.clear();
                 elements.push(Element {
                     name: name.to_string(),
                     count,
@@ -265,11 +271,7 @@ fn parse_header(bytes: &[u8]) -> Result<Header, IoError> {
                     let (Some(name), None) = (tokens.next(), tokens.next()) else {
                         return Err(header_err(line_no, "expected `property <type> <name>`"));
                     };
-                    if element
-                        .properties
-                        .iter()
-                        .any(|p| matches!(p, Property::Scalar { name: n, .. } if n == name))
-                    {
+                    if !property_names.insert(name.to_string()) {
                         return Err(header_err(
                             line_no,
                             format!(
@@ -309,6 +311,16 @@ fn parse_header(bytes: &[u8]) -> Result<Header, IoError> {
 /// vertex element and all other elements are skipped. A vertex count the data cannot hold is
 /// refused before anything is allocated.
 pub fn read_ply(bytes: &[u8]) -> Result<PlyTable, IoError> {
+    read_ply_with(bytes, &ReadLimits::default())
+}
+
+/// [`read_ply`] with explicit limits: a vertex count above `limits.max_points` is refused from
+/// the header, before any decoding or allocation.
+///
+/// # Errors
+/// [`IoError::OverBudget`], or any error of [`read_ply`].
+pub fn read_ply_with(bytes: &[u8], limits: &ReadLimits) -> Result<PlyTable, IoError> {
+    let bytes = crate::strip_bom(bytes);
     let header = parse_header(bytes)?;
     let data = bytes.get(header.data_start..).unwrap_or_default();
     let vertex_index = header
@@ -318,6 +330,9 @@ pub fn read_ply(bytes: &[u8]) -> Result<PlyTable, IoError> {
         .ok_or_else(|| IoError::PlyHeaderIncomplete {
             message: "no `vertex` element".into(),
         })?;
+    if let Some(vertex) = header.elements.get(vertex_index) {
+        limits.check_points("PLY element vertex", vertex.count as u64)?;
+    }
     let columns = match header.encoding {
         Encoding::Ascii => read_ascii(&header.elements, vertex_index, data)?,
         Encoding::LittleEndian => read_binary(&header.elements, vertex_index, data, false)?,
@@ -431,6 +446,9 @@ fn read_binary(
     Ok(Vec::new())
 }
 
+/// ASCII data is line-based: one row per line. A row with more values than its properties
+/// declare is refused (it would shift every later value), and so is any row beyond the
+/// declared counts.
 fn read_ascii(
     elements: &[Element],
     vertex_index: usize,
@@ -442,16 +460,14 @@ fn read_ascii(
             format!("ascii data is not UTF-8 text (byte {})", e.valid_up_to()),
         )
     })?;
-    let mut tokens = text.split_ascii_whitespace();
+    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+    let mut vertex_columns = Vec::new();
     for (index, element) in elements.iter().enumerate() {
         let is_vertex = index == vertex_index;
         if element.properties.is_empty() {
-            if is_vertex {
-                return Ok(Vec::new());
-            }
             continue;
         }
-        // Every value takes at least two bytes (digit and separator), so this bounds the
+        // Every row takes at least two bytes (a value and a line break), so this bounds the
         // allocation by the input size.
         let capacity = element.count.min(data.len() / 2 + 1);
         let mut columns = if is_vertex {
@@ -460,19 +476,28 @@ fn read_ascii(
             Vec::new()
         };
         for row in 0..element.count {
+            let line = lines.next().ok_or_else(|| {
+                data_err(
+                    &element.name,
+                    format!("truncated: {row} of {} rows present", element.count),
+                )
+            })?;
+            let mut tokens = line.split_ascii_whitespace();
             let mut scalar = 0usize;
+            let mut expected = 0usize;
             for property in &element.properties {
-                let mut next = |what: &str| {
+                let mut next = |what: &str, expected: usize| {
                     tokens.next().ok_or_else(|| {
                         data_err(
                             &element.name,
-                            format!("truncated: row {row} of {} misses {what}", element.count),
+                            format!("row {row}: {what} missing (the row has fewer than {expected} values)"),
                         )
                     })
                 };
                 match property {
                     Property::Scalar { name, ty } => {
-                        let token = next(&format!("property `{name}`"))?;
+                        expected += 1;
+                        let token = next(&format!("property `{name}`"), expected)?;
                         if is_vertex {
                             if let Some(c) = columns.get_mut(scalar) {
                                 if !c.data.push_ascii_token(token) {
@@ -486,7 +511,8 @@ fn read_ascii(
                         scalar += 1;
                     }
                     Property::List { count, .. } => {
-                        let token = next("a list count")?;
+                        expected += 1;
+                        let token = next("the list count", expected)?;
                         let n: u64 = token.parse().map_err(|_| {
                             data_err(
                                 &element.name,
@@ -497,17 +523,38 @@ fn read_ascii(
                             )
                         })?;
                         for _ in 0..n {
-                            next("list items")?;
+                            expected += 1;
+                            next("a list item", expected)?;
                         }
                     }
                 }
             }
+            let extra = tokens.count();
+            if extra > 0 {
+                return Err(data_err(
+                    &element.name,
+                    format!(
+                        "row {row}: {} values, the properties declare {expected} (one row per line)",
+                        expected + extra
+                    ),
+                ));
+            }
         }
         if is_vertex {
-            return Ok(columns);
+            vertex_columns = columns;
         }
     }
-    Ok(Vec::new())
+    if lines.next().is_some() {
+        let counts: Vec<String> = elements
+            .iter()
+            .map(|e| format!("{} {}", e.name, e.count))
+            .collect();
+        return Err(data_err(
+            elements.last().map_or("?", |e| e.name.as_str()),
+            format!("more rows than the header declares ({})", counts.join(", ")),
+        ));
+    }
+    Ok(vertex_columns)
 }
 
 /// Reads a PLY file held in memory as a point cloud.
@@ -529,7 +576,15 @@ fn read_ascii(
 /// # Ok::<(), gtd_io::IoError>(())
 /// ```
 pub fn read_ply_cloud(bytes: &[u8]) -> Result<PointCloud, IoError> {
-    let table = read_ply(bytes)?;
+    read_ply_cloud_with(bytes, &ReadLimits::default())
+}
+
+/// [`read_ply_cloud`] with explicit limits (see [`read_ply_with`]).
+///
+/// # Errors
+/// As [`read_ply_with`], plus missing x, y or z.
+pub fn read_ply_cloud_with(bytes: &[u8], limits: &ReadLimits) -> Result<PointCloud, IoError> {
+    let table = read_ply_with(bytes, limits)?;
     table_to_cloud(&table)
 }
 
@@ -541,6 +596,7 @@ fn table_to_cloud(table: &PlyTable) -> Result<PointCloud, IoError> {
         })
     };
     let (x, y, z) = (axis("x")?, axis("y")?, axis("z")?);
+    let f32_coordinates = [x, y, z].iter().any(|c| c.scalar_type() == ScalarType::F32);
     let n = table.len();
     let width = u32::try_from(n).map_err(|_| IoError::PlyData {
         element: "vertex".into(),
@@ -600,12 +656,14 @@ fn table_to_cloud(table: &PlyTable) -> Result<PointCloud, IoError> {
         viewpoint: None,
         fields: table.columns.iter().map(|c| c.name.clone()).collect(),
         extra,
+        f32_coordinates,
     })
 }
 
-/// Reads a PLY file as a point cloud; errors name the file.
+/// Reads a PLY file as a point cloud (a regular file only, see [`crate::read_regular_file`]);
+/// errors name the file.
 pub fn read_ply_file(path: &Path) -> Result<PointCloud, IoError> {
-    let bytes = std::fs::read(path).with_path(path)?;
+    let bytes = crate::read_regular_file(path)?;
     read_ply_cloud(&bytes).with_path(path)
 }
 
@@ -726,6 +784,13 @@ mod tests {
 
     fn message(bytes: &[u8]) -> String {
         read_ply(bytes).unwrap_err().to_string()
+    }
+
+    fn unlimited_message(bytes: &[u8]) -> String {
+        let limits = ReadLimits {
+            max_points: usize::MAX,
+        };
+        read_ply_with(bytes, &limits).unwrap_err().to_string()
     }
 
     #[test]
@@ -900,12 +965,14 @@ element vertex 2\nproperty float x\nproperty float y\nproperty float z\nproperty
         for count in ["4000000000", "18446744073709551615"] {
             let file = HEADER.replace("vertex 2", &format!("vertex {count}"));
             let m = message(file.as_bytes());
+            assert!(m.contains("exceeds the budget"), "{m}");
+            let m = unlimited_message(file.as_bytes());
             assert!(
                 m.starts_with("PLY data (element `vertex`): truncated"),
                 "{m}"
             );
             let ascii = file.replace("binary_little_endian", "ascii") + "1 2 3\n";
-            let m = message(ascii.as_bytes());
+            let m = unlimited_message(ascii.as_bytes());
             assert!(
                 m.starts_with("PLY data (element `vertex`): truncated"),
                 "{m}"
@@ -937,11 +1004,11 @@ element vertex 2\nproperty float x\nproperty float y\nproperty float z\nproperty
         let ascii = "ply\nformat ascii 1.0\nelement vertex 1\nproperty uchar x\nend_header\n";
         assert!(message(format!("{ascii}256\n").as_bytes())
             .contains("row 0, property `x`: `256` is not a valid uchar"));
-        assert!(message(format!("{ascii}\n").as_bytes())
-            .contains("truncated: row 0 of 1 misses property `x`"));
+        assert!(message(format!("{ascii}\n").as_bytes()).contains("truncated: 0 of 1 rows present"));
         let ascii_list = "ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int v\nelement vertex 0\nproperty float x\nend_header\n";
         assert!(message(format!("{ascii_list}-1\n").as_bytes()).contains("list count `-1`"));
-        assert!(message(format!("{ascii_list}5 1 2\n").as_bytes()).contains("misses list items"));
+        assert!(message(format!("{ascii_list}5 1 2\n").as_bytes())
+            .contains("row 0: a list item missing"));
         assert!(message(
             b"ply\nformat ascii 1.0\nelement vertex 1\nproperty uchar x\nend_header\n\xff"
         )
