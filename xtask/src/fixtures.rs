@@ -14,8 +14,8 @@ use std::path::PathBuf;
 
 use flate2::read::GzDecoder;
 use flate2::write::GzEncoder;
-use gtd_cli::scenario::{shape_summaries, ShapeSummary};
 use gtd_pipeline::{Detection, Pipeline};
+use gtd_report::shapes::{shape_summaries, ShapeSummary};
 use gtd_scene::Scene;
 use serde_json::{json, Value};
 

@@ -6,8 +6,8 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 use glam::DVec3;
 use gtd_pipeline::{Config, Criterion, Detection, MaskModelName, OrientationModeName, Pipeline};
+use gtd_report::{CommitMode, MapData, MapFrame, OutputDir, RunInfo};
 
-use crate::maps::{self, FrameChoice, MapInputs};
 use crate::{parse_vec3, CliError, OnOff};
 
 /// Arguments of `gtd detect`.
@@ -65,7 +65,7 @@ pub struct DetectArgs {
     pub up: Option<[f64; 3]>,
     /// Frame of the coordinates written to the maps.
     #[arg(long, value_enum, default_value = "input")]
-    pub frame: FrameChoice,
+    pub frame: MapFrame,
     /// Which points feed the targets.
     #[arg(long, value_enum)]
     pub criterion: Option<CriterionArg>,
@@ -89,6 +89,11 @@ pub struct DetectArgs {
     /// Long side of the PNG images in pixels.
     #[arg(long, value_name = "PX", default_value_t = gtd_render::DEFAULT_LONG_SIDE_PX)]
     pub png_size: u32,
+    /// Most points (or depth pixels of a rig) accepted, checked from the file header before
+    /// anything is decoded. The default, 44,739,242, is what fits in the 1 GiB the default cell
+    /// budget allows (24 bytes a point).
+    #[arg(long, value_name = "N", default_value_t = gtd_io::DEFAULT_MAX_POINTS)]
+    pub max_points: usize,
     /// No progress or summary on stderr/stdout.
     #[arg(short, long)]
     pub quiet: bool,
@@ -112,17 +117,14 @@ pub enum CriterionArg {
     Graspability,
 }
 
-/// Builds the effective config: preset or config file, then command-line overrides.
+/// Builds the effective config: the preset (`--preset`, or the config file's `preset` key),
+/// then the config file's keys, then the command-line options.
 pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
     let mut c = match (&a.config, &a.preset) {
-        (Some(path), _) => {
-            let text = std::fs::read_to_string(path).map_err(|e| CliError::file(path, e))?;
-            let mut c = Config::from_toml(&text).map_err(|e| CliError::file(path, e))?;
-            if let Some(p) = &a.preset {
-                // A preset given with a config names where the config came from; the file wins.
-                c.preset = p.clone();
-            }
-            c
+        (Some(path), preset) => {
+            let text = gtd_io::read_regular_text(path).map_err(CliError::io)?;
+            Config::from_toml_with_preset(&text, preset.as_deref())
+                .map_err(|e| CliError::file(path, e))?
         }
         (None, Some(p)) => {
             gtd_pipeline::preset(p).map_err(|e| CliError::Usage(format!("--preset: {e}")))?
@@ -171,12 +173,29 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
     Ok(c)
 }
 
+/// The input files of a run (no output may overwrite one).
+fn input_files(a: &DetectArgs) -> Vec<PathBuf> {
+    let mut inputs: Vec<PathBuf> = [&a.cloud, &a.rig, &a.config, &a.mask_csv]
+        .into_iter()
+        .flatten()
+        .cloned()
+        .collect();
+    if let Some(dir) = &a.depth {
+        inputs.push(dir.clone());
+    }
+    inputs
+}
+
 /// Runs `gtd detect`.
 pub fn run(a: &DetectArgs) -> Result<(), CliError> {
     let config = effective_config(a)?;
+    if a.png {
+        gtd_report::pictures::check_png_size(a.png_size)
+            .map_err(|e| CliError::Usage(format!("--png-size: {e}")))?;
+    }
     let pipeline = match &a.mask_csv {
         Some(path) => {
-            let text = std::fs::read_to_string(path).map_err(|e| CliError::file(path, e))?;
+            let text = gtd_io::read_regular_text(path).map_err(CliError::io)?;
             let h_add = usize::try_from(config.matching.h_add).unwrap_or(0);
             let mask = gtd_mask::GripperMask::from_voxel_csv(&text, h_add)
                 .map_err(|e| CliError::file(path, e))?;
@@ -184,14 +203,29 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
         }
         None => Pipeline::new(config)?,
     };
+    // Refuse a concurrent run into the same folder before doing any work.
+    let mut inputs = input_files(a);
+    let input_refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    gtd_report::output::check_not_inputs(
+        &a.output,
+        gtd_report::output::KNOWN_OUTPUTS,
+        &input_refs,
+    )?;
+    let out = OutputDir::lock(&a.output)?;
+    let limits = gtd_io::ReadLimits {
+        max_points: a.max_points,
+    };
     let progress = crate::progress::Progress::new(a.quiet, "detecting");
 
     let read_start = Instant::now();
-    let (input_label, inputs, detection) = match (&a.cloud, &a.rig, &a.depth) {
+    let voxel_size = pipeline.config().grid.voxel_size;
+    let (input_label, detection, reader_dropped, read_ms) = match (&a.cloud, &a.rig, &a.depth) {
         (Some(path), None, None) => {
             progress.set("reading cloud");
-            let cloud =
-                gtd_io::read_cloud_file(path).map_err(|e| CliError::Input(e.to_string()))?;
+            let cloud = gtd_io::read_cloud_file_with(path, &limits)
+                .map_err(|e| CliError::Input(e.to_string()))?;
+            gtd_report::check_f32_precision(&cloud.points, cloud.f32_coordinates, voxel_size)
+                .map_err(|e| CliError::file(path, e))?;
             let read_ms = read_start.elapsed().as_secs_f64() * 1e3;
             progress.set("running pipeline");
             let det = pipeline
@@ -199,24 +233,25 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
                 .map_err(|e| CliError::file(path, e))?;
             (
                 path.display().to_string(),
-                vec![path.clone()],
-                (det, cloud.dropped_non_finite, read_ms),
+                det,
+                cloud.dropped_non_finite,
+                read_ms,
             )
         }
         (None, Some(rig_path), Some(depth_dir)) => {
             progress.set("reading depth images");
-            let (rig, images, files) = crate::depth_input::load(rig_path, depth_dir)?;
+            let (rig, images, files) = crate::depth_input::load(rig_path, depth_dir, &limits)?;
             let read_ms = read_start.elapsed().as_secs_f64() * 1e3;
             progress.set("running pipeline");
             let det = pipeline
                 .run_depth(&rig, &images)
                 .map_err(|e| CliError::file(rig_path, e))?;
-            let mut inputs = vec![rig_path.clone()];
             inputs.extend(files);
             (
                 format!("{} + {}", rig_path.display(), depth_dir.display()),
-                inputs,
-                (det, 0, read_ms),
+                det,
+                0,
+                read_ms,
             )
         }
         _ => {
@@ -225,41 +260,38 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
             ))
         }
     };
-    let (detection, reader_dropped, read_ms) = detection;
     progress.set("writing maps");
-    let map_inputs = MapInputs {
-        input_label: &input_label,
-        pipeline: &pipeline,
-        detection: &detection,
-        frame: a.frame,
-        export_voxels: a.export_voxels,
+    let info = RunInfo {
+        input_label,
         reader_dropped_non_finite: reader_dropped,
         read_ms,
+        frame: a.frame,
+        warnings: Vec::new(),
     };
-    let outputs = maps::build_outputs(&map_inputs)?;
-    let input_refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-    outputs.check_not_inputs(&a.output, &input_refs)?;
-    let mut written = outputs.commit(&a.output)?;
-    written.extend(crate::render_cmd::pictures(
-        &a.output,
+    let data = MapData::new(&pipeline, &detection, &info, a.export_voxels);
+    let mut set = data.outputs()?;
+    set.extend(gtd_report::pictures::pictures(
+        &data,
         a.png.then_some(a.png_size),
         a.html,
     )?);
+    let input_refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    let written = out.commit(&set, CommitMode::Replace, &input_refs)?;
     progress.finish();
     if !a.quiet {
-        print_summary(&detection, &pipeline, &written);
+        print_summary(&detection, &pipeline, reader_dropped, &written);
     }
     Ok(())
 }
 
-fn print_summary(d: &Detection, p: &Pipeline, written: &[PathBuf]) {
+fn print_summary(d: &Detection, p: &Pipeline, reader_dropped: usize, written: &[PathBuf]) {
     let threshold = p.config().matching.graspability_threshold;
     let graspable = d.graspable_count(threshold);
     let [nx, ny, nz] = d.grid.dims();
     println!(
         "{} points ({} non-finite dropped) -> {} after downsampling; grid {}x{}x{} at {} m; {} pivots, {} graspable (G_P >= {}), {} targets; {:.1} ms",
-        d.input_points,
-        d.dropped_non_finite,
+        d.input_points + reader_dropped,
+        d.dropped_non_finite + reader_dropped,
         d.downsampled_points,
         nx,
         ny,

@@ -25,6 +25,22 @@ impl CliError {
     pub fn file(path: &Path, what: impl std::fmt::Display) -> Self {
         CliError::Input(format!("{}: {what}", path.display()))
     }
+    /// A reader's error (it names the file itself).
+    pub fn io(e: gtd_io::IoError) -> Self {
+        CliError::Input(e.to_string())
+    }
+}
+
+impl From<gtd_report::ReportError> for CliError {
+    fn from(e: gtd_report::ReportError) -> Self {
+        use gtd_report::ReportError as R;
+        match e {
+            R::WouldOverwriteInput { .. } | R::BadName { .. } | R::Render { .. } => {
+                CliError::Usage(e.to_string())
+            }
+            other => CliError::Input(other.to_string()),
+        }
+    }
 }
 
 impl From<gtd_pipeline::PipelineError> for CliError {

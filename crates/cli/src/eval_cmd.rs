@@ -38,7 +38,7 @@ pub struct EvalArgs {
     #[arg(long, value_name = "POINTS.csv")]
     pub labels: Option<PathBuf>,
     /// Search radius for the nearest map voxel [m]; default 2 voxels (voxel size from the map).
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub radius: Option<f64>,
     /// A table that already holds scores (empty cell = not visible).
     #[arg(long, value_name = "TABLE.csv", requires_all = ["label_column", "score_column"])]
@@ -50,7 +50,12 @@ pub struct EvalArgs {
     #[arg(long, value_name = "NAME")]
     pub score_column: Option<String>,
     /// Operating point: score ≥ cutoff is predicted graspable.
-    #[arg(long, value_name = "C", default_value_t = 0.8)]
+    #[arg(
+        long,
+        value_name = "C",
+        default_value_t = 0.8,
+        allow_negative_numbers = true
+    )]
     pub cutoff: f64,
     /// Output format.
     #[arg(long, value_enum, default_value = "text")]
@@ -64,7 +69,7 @@ struct Csv {
 }
 
 fn read_csv(path: &Path) -> Result<Csv, CliError> {
-    let text = std::fs::read_to_string(path).map_err(|e| CliError::file(path, e))?;
+    let text = gtd_io::read_regular_text(path).map_err(CliError::io)?;
     let mut lines = text
         .lines()
         .enumerate()
@@ -162,7 +167,7 @@ fn samples_from_map(
     map_path: &Path,
     labels_path: &Path,
 ) -> Result<Vec<Sample>, CliError> {
-    let bytes = std::fs::read(map_path).map_err(|e| CliError::file(map_path, e))?;
+    let bytes = gtd_io::read_regular_file(map_path).map_err(CliError::io)?;
     let table = gtd_io::read_ply(&bytes).map_err(|e| CliError::file(map_path, e))?;
     let col = |name: &str| -> Result<&gtd_io::Column, CliError> {
         table

@@ -1,7 +1,7 @@
 //! `gtd` — graspable target detection for climbing robots (SRL-GTD), on the command line.
 //!
-//! The binary `gtd` is [`main_entry`]; the modules are public so that `xtask` and tests reuse
-//! the map writers and the scenario reports.
+//! The binary `gtd` is [`main_entry`]. The CLI only parses arguments and calls the libraries:
+//! the outputs (report, maps, pictures, the all-or-nothing commit) are `gtd-report`.
 //!
 //! Exit status: 0 success, 1 input or processing error, 2 usage error. Every error names the
 //! file, field or parameter at fault.
@@ -10,9 +10,7 @@ pub mod depth_input;
 pub mod detect;
 pub mod error;
 pub mod eval_cmd;
-pub mod maps;
 pub mod mask_cmd;
-pub mod output;
 pub mod progress;
 pub mod render_cmd;
 pub mod rig_file;

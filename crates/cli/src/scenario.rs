@@ -2,16 +2,14 @@
 //! and `gtd simulate` (sampled clouds or a simulated camera rig's depth images), plus the
 //! per-shape summary shared with the golden fixtures.
 
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use clap::Args;
 use glam::DVec3;
-use gtd_pipeline::{Detection, Pipeline};
+use gtd_pipeline::Pipeline;
+use gtd_report::{CommitMode, MapData, OutputDir, OutputSet, RunInfo};
 use gtd_scene::Scene;
 
-use crate::maps::{self, FrameChoice, MapInputs};
-use crate::output::OutputSet;
 use crate::CliError;
 
 /// Point density of the demo's pre-scan (points/m²): about that of the thesis scan
@@ -20,137 +18,7 @@ pub const DEMO_DENSITY: f64 = 20_000.0;
 /// Seed of the demo's surface sampling.
 pub const DEMO_SEED: u64 = 1;
 
-/// What the detector made of one shape of a synthetic scene.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ShapeSummary {
-    /// Object name, e.g. `hemisphere-2`.
-    pub name: String,
-    /// Kind, e.g. `hemisphere`.
-    pub kind: String,
-    /// Size, e.g. `radius 0.2000 m`.
-    pub size: String,
-    /// Highest G_P of a non-ground pivot over the shape's footprint (0 when none).
-    pub max_graspability: f64,
-    /// Input-frame centre of that voxel.
-    pub max_at: DVec3,
-    /// Its height above the shape's base, as a fraction of the shape's height (0 base … 1 top).
-    pub max_relative_height: f64,
-    /// Non-ground pivots over the footprint with G_P ≥ 0.8.
-    pub graspable_voxels: usize,
-    /// Non-ground pivots over the footprint.
-    pub voxels: usize,
-    /// Convex peaks over the footprint (when the curvature stage ran).
-    pub peaks: usize,
-    /// Targets whose centroid lies over the footprint.
-    pub targets: usize,
-}
-
-impl ShapeSummary {
-    /// One word for the table.
-    pub fn verdict(&self, threshold: f64) -> &'static str {
-        if self.max_graspability >= threshold {
-            "graspable"
-        } else if self.max_graspability >= 0.5 {
-            "marginal"
-        } else {
-            "not graspable"
-        }
-    }
-}
-
-/// Summarises the detection per object of `scene` (the input frame must be the scene's world
-/// frame). A pivot belongs to an object when its x-y lies in the object's footprint box.
-pub fn shape_summaries(scene: &Scene, d: &Detection) -> Vec<ShapeSummary> {
-    let pivots: Vec<(DVec3, f64, bool)> = d
-        .scores
-        .iter()
-        .zip(&d.ground)
-        .map(|(s, g)| (d.frame.to_input(d.grid.centre(s.index)), s.graspability, *g))
-        .collect();
-    let peaks: Vec<DVec3> = match &d.curvature {
-        Some(c) => d
-            .surface_cloud
-            .iter()
-            .zip(c)
-            .filter(|(_, k)| k.class == gtd_convex::SurfaceClass::ConvexPeak)
-            .map(|(p, _)| d.frame.to_input(*p))
-            .collect(),
-        None => Vec::new(),
-    };
-    scene
-        .objects()
-        .iter()
-        .map(|o| {
-            let (lo, hi) = o.shape.bounds();
-            let inside = |p: DVec3| p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y;
-            let mut best = (0.0f64, DVec3::ZERO);
-            let (mut graspable, mut voxels) = (0, 0);
-            for &(p, gp, ground) in &pivots {
-                if ground || !inside(p) {
-                    continue;
-                }
-                voxels += 1;
-                if gp >= 0.8 {
-                    graspable += 1;
-                }
-                if gp > best.0 || voxels == 1 {
-                    best = (gp, p);
-                }
-            }
-            let height = (hi.z - lo.z).max(1e-9);
-            ShapeSummary {
-                name: o.name.clone(),
-                kind: o.shape.kind().to_string(),
-                size: o.shape.size_description(),
-                max_graspability: best.0,
-                max_at: best.1,
-                max_relative_height: ((best.1.z - lo.z) / height).clamp(0.0, 1.5),
-                graspable_voxels: graspable,
-                voxels,
-                peaks: peaks.iter().filter(|p| inside(**p)).count(),
-                targets: d
-                    .targets
-                    .iter()
-                    .filter(|t| inside(t.centroid_input))
-                    .count(),
-            }
-        })
-        .collect()
-}
-
-/// The per-shape table the demo prints.
-pub fn format_table(summaries: &[ShapeSummary], threshold: f64) -> String {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "{:<15} {:<38} {:>6}  {:<26} {:>8} {:>7} {:>7}  verdict",
-        "shape", "size", "max GP", "where (x, y, z) [m]", "GP>=0.8", "peaks", "targets"
-    );
-    for r in summaries {
-        let _ = writeln!(
-            s,
-            "{:<15} {:<38} {:>6.3}  ({:+.3}, {:+.3}, {:.3}) {:>6} {:>8} {:>7}  {} ({})",
-            r.name,
-            r.size,
-            r.max_graspability,
-            r.max_at.x,
-            r.max_at.y,
-            r.max_at.z,
-            r.graspable_voxels,
-            r.peaks,
-            r.targets,
-            r.verdict(threshold),
-            if r.max_relative_height > 0.8 {
-                "at the top"
-            } else if r.max_relative_height > 0.3 {
-                "on the side"
-            } else {
-                "near the base"
-            },
-        );
-    }
-    s
-}
+pub use gtd_report::shapes::{format_table, shape_summaries, ShapeSummary};
 
 /// Arguments of `gtd demo`.
 #[derive(Debug, Args)]
@@ -182,31 +50,27 @@ pub fn run_demo(a: &DemoArgs) -> Result<(), CliError> {
         .sample_surface(a.density, 0.0, a.seed)
         .map_err(|e| CliError::Usage(format!("--density: {e}")))?;
     let pipeline = Pipeline::new(gtd_pipeline::preset("scenario1")?)?;
+    let out = OutputDir::lock(&a.output)?;
     progress.set("running scenario1");
     let detection = pipeline.run(&cloud)?;
-    progress.set("writing maps");
-    let label = format!(
-        "synthetic scene `primitives` ({} points, density {} /m², seed {})",
-        cloud.len(),
-        a.density,
-        a.seed
-    );
-    let outputs = maps::build_outputs(&MapInputs {
-        input_label: &label,
-        pipeline: &pipeline,
-        detection: &detection,
-        frame: FrameChoice::Input,
-        export_voxels: false,
-        reader_dropped_non_finite: 0,
-        read_ms: 0.0,
-    })?;
-    let mut written = outputs.commit(&a.output)?;
-    progress.set("rendering images");
-    written.extend(crate::render_cmd::pictures(
-        &a.output,
+    progress.set("writing maps and rendering images");
+    let info = RunInfo {
+        input_label: format!(
+            "synthetic scene `primitives` ({} points, density {} /m², seed {})",
+            cloud.len(),
+            a.density,
+            a.seed
+        ),
+        ..RunInfo::default()
+    };
+    let data = MapData::new(&pipeline, &detection, &info, false);
+    let mut set = data.outputs()?;
+    set.extend(gtd_report::pictures::pictures(
+        &data,
         Some(gtd_render::DEFAULT_LONG_SIDE_PX),
         true,
     )?);
+    let written = out.commit(&set, CommitMode::Replace, &[])?;
     progress.finish();
     if !a.quiet {
         let threshold = pipeline.config().matching.graspability_threshold;
@@ -302,9 +166,9 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<(), CliError> {
                 .parent()
                 .filter(|p| !p.as_os_str().is_empty())
                 .map_or_else(|| PathBuf::from("."), PathBuf::from);
-            let mut out = OutputSet::default();
-            out.add(&name, pcd_bytes(&cloud)?);
-            let written = out.commit(&dir)?;
+            let mut set = OutputSet::default();
+            set.add(name, pcd_bytes(&cloud)?);
+            let written = OutputDir::lock(&dir)?.commit(&set, CommitMode::Add, &[])?;
             println!(
                 "sampled {} points of scene `{}`; wrote {}",
                 cloud.len(),
@@ -334,18 +198,18 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<(), CliError> {
             );
             let images = gtd_scene::render_depth(&scene, &rig, &pose)
                 .map_err(|e| CliError::Input(e.to_string()))?;
-            let mut out = OutputSet::default();
+            let mut set = OutputSet::default();
             for (cam, img) in rig.cameras.iter().zip(&images) {
                 let mut png = Vec::new();
                 gtd_io::write_depth_png(&mut png, img.width(), img.height(), img.data())
                     .map_err(|e| CliError::Input(format!("encoding depth PNG: {e}")))?;
-                out.add(&format!("{}.png", cam.name), png);
+                set.add(format!("{}.png", cam.name), png);
             }
-            out.add("rig.toml", crate::rig_file::rig_to_toml(&rig).into_bytes());
+            set.add("rig.toml", crate::rig_file::rig_to_toml(&rig).into_bytes());
             let merged =
                 gtd_merge::merge(&rig, &images).map_err(|e| CliError::Input(e.to_string()))?;
-            out.add("merged_robot_frame.pcd", pcd_bytes(&merged)?);
-            let written = out.commit(&a.output)?;
+            set.add("merged_robot_frame.pcd", pcd_bytes(&merged)?);
+            let written = OutputDir::lock(&a.output)?.commit(&set, CommitMode::Add, &[])?;
             println!(
                 "rendered {} depth images of scene `{}` from pose {}; merged cloud {} points (robot frame)",
                 images.len(),

@@ -36,6 +36,29 @@ fn check_dimensions(width: u32, height: u32) -> Result<usize, IoError> {
         .map_err(|_| IoError::invalid("width/height", "too large for this machine"))
 }
 
+/// The `(width, height)` a PNG header declares, without decoding any pixel: lets a caller
+/// check sizes (a rig's pixel budget, a camera's resolution) before decoding.
+///
+/// ```rust
+/// let mut png = Vec::new();
+/// gtd_io::write_depth_png(&mut png, 3, 2, &[0; 6])?;
+/// assert_eq!(gtd_io::read_png_dimensions(&png)?, (3, 2));
+/// # Ok::<(), gtd_io::IoError>(())
+/// ```
+///
+/// # Errors
+/// [`IoError::Png`] when the header cannot be read.
+pub fn read_png_dimensions(bytes: &[u8]) -> Result<(u32, u32), IoError> {
+    let mut decoder = png::Decoder::new(Cursor::new(bytes));
+    decoder.set_limits(png::Limits {
+        bytes: 4 * MAX_IMAGE_PIXELS as usize,
+    });
+    let info = decoder
+        .read_header_info()
+        .map_err(|e| png_err(format!("cannot read the header: {e}")))?;
+    Ok((info.width, info.height))
+}
+
 /// Reads a 16-bit grayscale PNG: `(width, height, row-major raw values)`.
 ///
 /// The image size is checked against [`MAX_IMAGE_PIXELS`] from the header, before the pixel

@@ -42,7 +42,9 @@ use std::path::Path;
 use glam::{DQuat, DVec3};
 
 pub use column::{Column, ColumnData, ScalarType};
-pub use depth_png::{read_depth_png, write_depth_png, write_rgb_png, MAX_IMAGE_PIXELS};
+pub use depth_png::{
+    read_depth_png, read_png_dimensions, write_depth_png, write_rgb_png, MAX_IMAGE_PIXELS,
+};
 pub use error::{IoError, WithPath};
 pub use pcd::MAX_PCD_UNCOMPRESSED_BYTES;
 pub use pcd::{

@@ -166,7 +166,7 @@ pub struct CurvatureConfig {
 
 impl Default for Config {
     fn default() -> Self {
-        preset("scenario4-prescan").unwrap_or_else(|_| Config::base("scenario4-prescan"))
+        preset(DEFAULT_PRESET).unwrap_or_else(|_| Config::base(DEFAULT_PRESET))
     }
 }
 
@@ -238,6 +238,26 @@ impl Default for CurvatureConfig {
     }
 }
 
+/// The preset a config without `preset` starts from.
+pub const DEFAULT_PRESET: &str = "scenario4-prescan";
+
+/// Lays `over` onto `base`: tables merge key by key, anything else replaces.
+fn merge_toml(base: &mut toml::Value, over: toml::Value) {
+    match (base, over) {
+        (toml::Value::Table(b), toml::Value::Table(o)) => {
+            for (k, v) in o {
+                match b.get_mut(&k) {
+                    Some(slot) => merge_toml(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
+    }
+}
+
 /// The presets of thesis Tab. 2-1, all with the SCAR-E gripper.
 pub const PRESET_NAMES: [&str; 6] = [
     "scenario1",
@@ -279,8 +299,54 @@ impl Config {
     /// # Errors
     /// [`PipelineError::Config`] naming the offending key.
     pub fn from_toml(text: &str) -> Result<Self, PipelineError> {
-        let config: Config = toml::from_str(text)
-            .map_err(|e| PipelineError::Config(e.to_string().trim().to_string()))?;
+        Self::from_toml_with_preset(text, None)
+    }
+
+    /// Parses a TOML config layered over a preset: start from the preset the file's `preset`
+    /// key names (or `preset`, e.g. `--preset` on the command line; both given must agree; the
+    /// default preset without either), then apply the keys the file gives. The result's
+    /// `preset` is that preset's name and every other value is the effective one.
+    ///
+    /// ```
+    /// let c = gtd_pipeline::Config::from_toml("preset = \"scenario1\"\n[matching]\ntsv = 90\n").unwrap();
+    /// assert_eq!(c.grid.voxel_size, 0.005); // from the preset
+    /// assert_eq!(c.matching.h_add, 5); // from the preset
+    /// assert_eq!(c.matching.tsv, 90); // from the file
+    /// ```
+    ///
+    /// # Errors
+    /// [`PipelineError::Config`] naming the offending key (with its line), or
+    /// [`PipelineError::Parameter`] for an unknown or conflicting preset.
+    pub fn from_toml_with_preset(text: &str, preset: Option<&str>) -> Result<Self, PipelineError> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let config_err =
+            |e: &dyn std::fmt::Display| PipelineError::Config(e.to_string().trim().to_string());
+        // Parsed once as a Config for messages with line numbers (unknown keys, wrong types) ...
+        toml::from_str::<Config>(text).map_err(|e| config_err(&e))?;
+        // ... then the keys given are laid over the preset.
+        let table: toml::Table = toml::from_str(text).map_err(|e| config_err(&e))?;
+        let file_preset = table
+            .get("preset")
+            .and_then(toml::Value::as_str)
+            .map(str::to_string);
+        let name = match (preset, file_preset) {
+            (Some(given), Some(file)) if given != file => {
+                return Err(PipelineError::Parameter {
+                    name: "preset".into(),
+                    why: format!(
+                        "`{given}` was asked for but the config file says preset = \"{file}\""
+                    ),
+                })
+            }
+            (Some(given), _) => given.to_string(),
+            (None, Some(file)) => file,
+            (None, None) => DEFAULT_PRESET.to_string(),
+        };
+        let base = self::preset(&name)?;
+        let mut merged = toml::Value::try_from(&base).map_err(|e| config_err(&e))?;
+        merge_toml(&mut merged, toml::Value::Table(table));
+        let mut config: Config = merged.try_into().map_err(|e| config_err(&e))?;
+        config.preset = name;
         config.validate()?;
         Ok(config)
     }

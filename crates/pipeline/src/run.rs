@@ -163,8 +163,15 @@ impl Pipeline {
         let h_add = usize::try_from(config.matching.h_add).unwrap_or(0);
         let mask =
             GripperMask::generate(&params, config.grid.voxel_size, model, h_add).map_err(|e| {
+                let name = match &e {
+                    gtd_mask::MaskError::VoxelSize(_) => "grid.voxel_size".to_string(),
+                    gtd_mask::MaskError::InvalidParameter { parameter, .. } => {
+                        format!("gripper.params.{parameter}")
+                    }
+                    _ => "gripper".to_string(),
+                };
                 PipelineError::Parameter {
-                    name: "gripper".into(),
+                    name,
                     why: e.to_string(),
                 }
             })?;
@@ -276,6 +283,16 @@ impl Pipeline {
             };
             let interp = gtd_interp::interpolate(&terrain_cloud, &options)
                 .map_err(|e| stage_error("interpolation")(&e))?;
+            if interp.points.is_empty() {
+                return Err(PipelineError::Stage {
+                    stage: "interpolation",
+                    message: format!(
+                        "no point left: no triangle is shorter than preprocess.interp_max_edge = {} m; \
+                         raise it or leave it unset",
+                        c.preprocess.interp_max_edge.unwrap_or(f64::INFINITY)
+                    ),
+                });
+            }
             (interp.points, Some(interp.spacing))
         } else {
             (terrain_cloud.clone(), None)

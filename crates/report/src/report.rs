@@ -1,0 +1,274 @@
+//! The typed `report.json`: what ran, on what, with which effective parameters, and what came
+//! out. Written and read back with serde, so the schema is this file.
+
+use std::collections::BTreeMap;
+
+use glam::DVec3;
+use gtd_pipeline::{Config, Detection, Pipeline};
+use serde::{Deserialize, Serialize};
+
+/// Frame of the coordinates written to the maps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum MapFrame {
+    /// The frame of the input cloud (sensor, robot or world).
+    #[default]
+    Input,
+    /// The terrain frame Σ_T (origin at the cloud centroid, z along the plane normal).
+    Terrain,
+}
+
+impl MapFrame {
+    /// `input` or `terrain`, as written in the PLY comments and the report.
+    pub fn name(self) -> &'static str {
+        match self {
+            MapFrame::Input => "input",
+            MapFrame::Terrain => "terrain",
+        }
+    }
+}
+
+/// Point counts through the stages.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointCounts {
+    /// Points in the input, non-finite ones included (reader and pipeline drops).
+    pub read: usize,
+    /// Non-finite points dropped, by the reader and by the pipeline together.
+    pub non_finite_dropped: usize,
+    /// Finite points handed to downsampling.
+    pub finite: usize,
+    /// Points after downsampling.
+    pub downsampled: usize,
+    /// Points voxelized (after interpolation when it ran).
+    pub voxelized: usize,
+    /// Whether interpolation ran.
+    pub interpolated: bool,
+}
+
+/// The terrain frame's axes as columns in the input frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RotationColumns {
+    /// x_T.
+    pub x_t: [f64; 3],
+    /// y_T.
+    pub y_t: [f64; 3],
+    /// z_T.
+    pub z_t: [f64; 3],
+}
+
+/// The terrain frame Σ_T and how it was chosen (thesis Eq. 2-13 … 2-21).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameReport {
+    /// Origin of Σ_T in the input frame [m].
+    pub origin: [f64; 3],
+    /// Axes of Σ_T in the input frame.
+    pub rotation_columns: RotationColumns,
+    /// Rule that oriented z_T (`viewpoint` or `uphint`).
+    pub orientation_rule: String,
+    /// Rule that chose x_T, y_T.
+    pub axis_rule: String,
+    /// RMS distance of the points to the regression plane [m].
+    pub rms_distance_to_plane: f64,
+    /// Angle between z_T and the input z axis [deg].
+    pub tilt_from_input_z_deg: f64,
+}
+
+impl FrameReport {
+    /// Input-frame point → terrain frame.
+    pub fn to_terrain(&self, p: DVec3) -> DVec3 {
+        let r = self.rotation();
+        r.transpose() * (p - DVec3::from_array(self.origin))
+    }
+    /// Terrain-frame point → input frame.
+    pub fn to_input(&self, p: DVec3) -> DVec3 {
+        self.rotation() * p + DVec3::from_array(self.origin)
+    }
+    /// The rotation terrain → input (columns x_T, y_T, z_T).
+    pub fn rotation(&self) -> glam::DMat3 {
+        let c = &self.rotation_columns;
+        glam::DMat3::from_cols(
+            DVec3::from_array(c.x_t),
+            DVec3::from_array(c.y_t),
+            DVec3::from_array(c.z_t),
+        )
+    }
+}
+
+/// The occupancy grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GridReport {
+    /// Cells per axis.
+    pub dimensions: [usize; 3],
+    /// Voxel edge [m].
+    pub voxel_size: f64,
+    /// Corner of cell (0, 0, 0) in the terrain frame [m].
+    pub origin_terrain: [f64; 3],
+    /// Solid cells.
+    pub solid: usize,
+}
+
+/// The gripper mask.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MaskReport {
+    /// Side in cells.
+    pub side: usize,
+    /// Height in cells (H_add included).
+    pub height: usize,
+    /// Void layers above the pivot.
+    pub h_add: usize,
+    /// Solid cells.
+    pub solid: usize,
+}
+
+/// The curvature stage and the targets.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CurvatureReport {
+    /// Whether the stage ran.
+    pub ran: bool,
+    /// `all` or `candidates`.
+    pub scope: String,
+    /// Points where curvature was evaluated.
+    pub evaluated_points: usize,
+    /// Convex peaks.
+    pub peaks: usize,
+    /// Pivots passing the combined criterion.
+    pub combined: usize,
+    /// Targets.
+    pub targets: usize,
+}
+
+/// What the caller knows about the run besides the detection.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RunInfo {
+    /// Input description (`file.pcd`, `rig.toml + depth/`, a synthetic scene).
+    pub input_label: String,
+    /// Non-finite points the reader dropped before the pipeline saw the cloud.
+    pub reader_dropped_non_finite: usize,
+    /// Time spent reading the input [ms] (reported apart from the stage times).
+    pub read_ms: f64,
+    /// Frame of the map coordinates.
+    pub frame: MapFrame,
+    /// Warnings to carry in the report (also printed by the CLI).
+    pub warnings: Vec<String>,
+}
+
+/// `report.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// `gtd`.
+    pub tool: String,
+    /// Version of the writer.
+    pub version: String,
+    /// Input description.
+    pub input: String,
+    /// Point counts.
+    pub points: PointCounts,
+    /// The terrain frame.
+    pub terrain_frame: FrameReport,
+    /// Interpolation grid spacing [m], when interpolation ran.
+    pub interpolation_spacing: Option<f64>,
+    /// The grid.
+    pub grid: GridReport,
+    /// The mask.
+    pub mask: MaskReport,
+    /// Evaluated pivots.
+    pub pivots: usize,
+    /// Pivots below the ground threshold.
+    pub ground_pivots: usize,
+    /// Non-ground pivots with G_P ≥ the threshold.
+    pub graspable: usize,
+    /// Curvature and targets.
+    pub curvature: CurvatureReport,
+    /// Frame of the map coordinates.
+    #[serde(default)]
+    pub map_frame: MapFrame,
+    /// Warnings about the input (e.g. coordinate precision).
+    #[serde(default)]
+    pub warnings: Vec<String>,
+    /// The effective configuration (preset plus every override).
+    pub config: Config,
+    /// Wall times [ms]: `read_input`, each stage, `total_stages`.
+    pub times_ms: BTreeMap<String, f64>,
+}
+
+impl Report {
+    /// The report of a run.
+    pub fn new(pipeline: &Pipeline, d: &Detection, info: &RunInfo) -> Report {
+        let c = pipeline.config();
+        let mask = pipeline.mask();
+        let diag = &d.frame_diagnostics;
+        let cols = d.frame.rotation.to_cols_array_2d();
+        let mut times = BTreeMap::new();
+        times.insert("read_input".to_string(), info.read_ms);
+        for t in &d.timings {
+            times.insert(t.stage.to_string(), t.ms);
+        }
+        times.insert("total_stages".to_string(), d.total_ms());
+        Report {
+            tool: "gtd".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            input: info.input_label.clone(),
+            points: PointCounts {
+                read: d.input_points + info.reader_dropped_non_finite,
+                non_finite_dropped: d.dropped_non_finite + info.reader_dropped_non_finite,
+                finite: d.input_points - d.dropped_non_finite,
+                downsampled: d.downsampled_points,
+                voxelized: d.surface_cloud.len(),
+                interpolated: d.interp_spacing.is_some(),
+            },
+            terrain_frame: FrameReport {
+                origin: d.frame.origin.to_array(),
+                rotation_columns: RotationColumns {
+                    x_t: cols[0],
+                    y_t: cols[1],
+                    z_t: cols[2],
+                },
+                orientation_rule: format!("{:?}", diag.orientation_rule).to_lowercase(),
+                axis_rule: format!("{:?}", diag.axis_rule).to_lowercase(),
+                rms_distance_to_plane: diag.rms_distance,
+                tilt_from_input_z_deg: diag.tilt_from_input_z_rad.to_degrees(),
+            },
+            interpolation_spacing: d.interp_spacing,
+            grid: GridReport {
+                dimensions: d.grid.dims(),
+                voxel_size: d.grid.voxel_size(),
+                origin_terrain: d.grid.origin().to_array(),
+                solid: d.grid.solid_count(),
+            },
+            mask: MaskReport {
+                side: mask.side(),
+                height: mask.height(),
+                h_add: mask.h_add(),
+                solid: mask.solid_count(),
+            },
+            pivots: d.scores.len(),
+            ground_pivots: d.ground.iter().filter(|g| **g).count(),
+            graspable: d.graspable_count(c.matching.graspability_threshold),
+            curvature: CurvatureReport {
+                ran: d.curvature.is_some(),
+                scope: format!("{:?}", c.curvature.scope).to_lowercase(),
+                evaluated_points: d.curvature_evaluated,
+                peaks: d.peak_count(),
+                combined: d.combined.len(),
+                targets: d.targets.len(),
+            },
+            map_frame: info.frame,
+            warnings: info.warnings.clone(),
+            config: c.clone(),
+            times_ms: times,
+        }
+    }
+
+    /// Pretty JSON with a final newline.
+    pub fn to_json(&self) -> Vec<u8> {
+        json_bytes(self)
+    }
+}
+
+/// Pretty JSON of `value` with a final newline.
+pub(crate) fn json_bytes<T: Serialize>(value: &T) -> Vec<u8> {
+    let mut s = serde_json::to_string_pretty(value).unwrap_or_default();
+    s.push('\n');
+    s.into_bytes()
+}
