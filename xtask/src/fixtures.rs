@@ -25,7 +25,7 @@ use crate::workspace_root;
 pub const PRESCAN_DENSITY: f64 = 20_000.0;
 /// Seed of the pre-scan sampling.
 pub const PRESCAN_SEED: u64 = 7;
-/// Robot pose of the real-time case: x, y, z [m], roll, pitch, yaw [rad] — between the
+/// Robot pose of the real-time case: x, y, z \[m\], roll, pitch, yaw \[rad\] — between the
 /// hemisphere and capsule rows, 0.3 m above the ground, facing +x.
 pub const REALTIME_POSE: [f64; 6] = [-0.75, -0.5, 0.3, 0.0, 0.0, 0.0];
 

@@ -54,7 +54,7 @@ pub struct DetectArgs {
     /// Interpolate occluded areas (Delaunay).
     #[arg(long, value_enum, value_name = "on|off")]
     pub interpolate: Option<OnOff>,
-    /// Terrain-frame z [m] below which voxels are ground.
+    /// Terrain-frame z \[m\] below which voxels are ground.
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub ground_threshold: Option<f64>,
     /// G_P at or above which a voxel counts as graspable.
@@ -102,7 +102,7 @@ pub struct DetectArgs {
 /// Mask model on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ModelArg {
-    /// SPEC `thesis` model.
+    /// docs/METHOD.md `thesis` model.
     Thesis,
     /// Cylindrical model (Sec. 5.1.1).
     Cylindrical,

@@ -37,7 +37,7 @@ pub struct EvalArgs {
     /// Labelled positions: CSV with columns x,y,z,label (input frame) and optionally id.
     #[arg(long, value_name = "POINTS.csv")]
     pub labels: Option<PathBuf>,
-    /// Search radius for the nearest map voxel [m]; default 2 voxels (voxel size from the map).
+    /// Search radius for the nearest map voxel \[m\]; default 2 voxels (voxel size from the map).
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub radius: Option<f64>,
     /// A table that already holds scores (empty cell = not visible).

@@ -101,7 +101,7 @@ pub struct SimulateArgs {
     /// Surface sampling density [points/m²] (pre-scan case).
     #[arg(long, value_name = "N", default_value_t = DEMO_DENSITY)]
     pub density: f64,
-    /// Gaussian noise sigma [m] of the sampled points.
+    /// Gaussian noise sigma \[m\] of the sampled points.
     #[arg(long, value_name = "SIGMA", default_value_t = 0.0)]
     pub noise: f64,
     /// Seed of the surface sampling.
@@ -110,7 +110,7 @@ pub struct SimulateArgs {
     /// Render depth images through a camera rig instead (real-time case): `scar-e`.
     #[arg(long, value_name = "NAME")]
     pub rig: Option<String>,
-    /// Robot pose in the scene: x, y, z [m], roll, pitch, yaw [deg].
+    /// Robot pose in the scene: x, y, z \[m\], roll, pitch, yaw \[deg\].
     #[arg(
         long,
         value_name = "X,Y,Z,ROLL,PITCH,YAW",

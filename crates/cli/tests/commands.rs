@@ -33,7 +33,7 @@ fn temp(name: &str) -> PathBuf {
 
 #[test]
 fn mask_json_for_the_three_presets() {
-    // (gripper, voxel size, side, height, solid) — SCAR-E at 1 cm as in SPEC (half 13, H 9);
+    // (gripper, voxel size, side, height, solid) — SCAR-E at 1 cm as in docs/METHOD.md (half 13, H 9);
     // solid = sum of the per-layer counts derived in crates/mask/tests/counts.rs.
     let scar_e_layers = [49, 729, 729, 729, 700, 680, 660, 660, 648];
     let v = json(&gtd(&[

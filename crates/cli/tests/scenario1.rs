@@ -1,4 +1,4 @@
-//! The thesis's expectations for scenario 1, the primitive shapes (SPEC "Scenario 1",
+//! The thesis's expectations for scenario 1, the primitive shapes (docs/METHOD.md "Scenario 1",
 //! thesis Sec. 4.2.1), on the synthetic scene sampled as the demo does. Expectations our
 //! result does not meet are listed in `fixtures/README.md` with the reason; they are printed
 //! here but not asserted (the algorithm is not tuned to pass them).

@@ -20,7 +20,7 @@ const SINGULAR_PIVOT: f64 = 1e-10;
 /// point) and has no defined normal.
 const DEGENERATE_SPREAD: f64 = 1e-12;
 
-/// Parameters of the curvature estimation (SPEC stage 8).
+/// Parameters of the curvature estimation (docs/METHOD.md stage 8).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CurvatureParams {
     /// Neighbourhood radius in metres (thesis Sec. 3.2.6: 0.09 m for SCAR-E, roughly the mean
@@ -137,7 +137,7 @@ impl PointCurvature {
 }
 
 /// Estimates the normal and signed principal curvatures of every point and classifies convex
-/// peaks (SPEC stage 8, thesis Sec. 3.2.6, Listing 3.2).
+/// peaks (docs/METHOD.md stage 8, thesis Sec. 3.2.6, Listing 3.2).
 ///
 /// `points` must be in the terrain frame (z up = sky). For each point:
 /// 1. all neighbours within `params.radius` (inclusive), from a uniform grid (see `grid.rs`);

@@ -2,7 +2,7 @@
 //!
 //! This stage finds the dome-shaped parts of the terrain and intersects them with the gripper-mask
 //! graspability, following thesis Sec. 3.2.6 ("Convex Shape Detection", Eq. 3-19, Listing 3.2)
-//! and Sec. 3.2.6.2 ("Intersection Criterion", Listing 3.3), as fixed by SPEC stages 8–9:
+//! and Sec. 3.2.6.2 ("Intersection Criterion", Listing 3.3), as fixed by docs/METHOD.md stages 8–9:
 //!
 //! * [`compute_curvature`] — per point of a terrain-frame cloud: neighbours within a radius
 //!   (uniform grid), normal by local PCA oriented to the sky (+z_T), least-squares quadric in the

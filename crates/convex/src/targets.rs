@@ -33,7 +33,7 @@ pub fn peak_positions(points: &[DVec3], curvature: &[PointCurvature]) -> Vec<DVe
         .collect()
 }
 
-/// Indices of the combined points (SPEC stage 9, thesis Sec. 3.2.6.2, Listing 3.3): pivots with
+/// Indices of the combined points (docs/METHOD.md stage 9, thesis Sec. 3.2.6.2, Listing 3.3): pivots with
 /// G_P ≥ `threshold`, not flagged as ground, and within `distance` (Euclidean, inclusive, terrain
 /// frame) of at least one convex peak. Ascending index order.
 ///
@@ -204,7 +204,7 @@ pub struct Target {
     pub member_indices: Vec<usize>,
 }
 
-/// Groups the candidate points into targets (SPEC stage 9): connected components of the graph
+/// Groups the candidate points into targets (docs/METHOD.md stage 9): connected components of the graph
 /// linking candidates at distance ≤ `tolerance` (single-linkage Euclidean clustering, as PCL's
 /// `EuclideanClusterExtraction`; default tolerance in the pipeline = palm diameter).
 ///

@@ -149,7 +149,7 @@ fn primitive_shapes_hemispheres_have_peaks_on_every_side() {
         peaks.len(),
         unclassified
     );
-    // Hemispheres of radius 0.25 … 0.10 on the row y = −1 (SPEC scenario 1); the 0.05 one is
+    // Hemispheres of radius 0.25 … 0.10 on the row y = −1 (docs/METHOD.md scenario 1); the 0.05 one is
     // smaller than the 0.09 m neighbourhood and is not required to show peaks.
     for (x, r) in [(-1.0, 0.25), (-0.5, 0.20), (0.0, 0.15), (0.5, 0.10)] {
         let centre = DVec2::new(x, -1.0);

@@ -24,7 +24,7 @@
 //! The thesis's own tables are reproduced by the golden test `tests/field_test.rs`; its
 //! printed AUC totals (0.84 / 0.75 / 0.72) are upper step sums (ΔFPR × the larger TPR between
 //! consecutive table rows), not areas under the curve — the trapezoidal areas are
-//! 0.745 / 0.642 / 0.650 (see SPEC "Evaluation").
+//! 0.745 / 0.642 / 0.650 (see docs/METHOD.md "Evaluation").
 //!
 //! ```rust
 //! use gtd_eval::{evaluate, Sample};

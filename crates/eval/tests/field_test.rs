@@ -166,7 +166,7 @@ fn operating_points_match_thesis_tab_5_4() {
 fn trapezoidal_auc_of_the_field_test() {
     // The thesis prints AUC totals 0.84 (Tab. 5-1), 0.75 (Tab. 5-2) and 0.72 (Tab. 5-3); the
     // trapezoidal areas under the empirical ROC curves of the same data are 0.7454, 0.6417
-    // and 0.6500. SPEC "Evaluation" decides for the computed values.
+    // and 0.6500. docs/METHOD.md "Evaluation" decides for the computed values.
     let round3 = |x: f64| (x * 1000.0).round() / 1000.0;
     assert_eq!(round3(auc(&prescanned()).unwrap()), 0.745);
     assert_eq!(round3(auc(&realtime_raw()).unwrap()), 0.642);

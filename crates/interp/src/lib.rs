@@ -16,7 +16,7 @@
 //!   minimum: node (i, j) is (min_x + i·GS, min_y + j·GS) for every i, j with the coordinate
 //!   ≤ the maximum, so the minimum corner is always a node and the far borders are reached
 //!   within one GS.
-//! * **Zero.** A node interpolated to z = 0 is kept (the reference code drops it; SPEC calls
+//! * **Zero.** A node interpolated to z = 0 is kept (the reference code drops it; docs/METHOD.md calls
 //!   that a bug).
 //! * **Coincident x-y.** Points sharing an exact x-y position are merged before triangulation,
 //!   keeping the highest z, which does not depend on the input order.

@@ -17,7 +17,7 @@ const MAX_DERIVED_VOXELS: f64 = (1u64 << 40) as f64;
 /// The mask's dimensions in voxels, plus the millimetre values they were rounded from.
 ///
 /// Every millimetre length is converted by R_voxel = 1/(cs·1000) (Eq. 3-15) and rounded half away
-/// from zero (SPEC.md stage 6; Eq. 3-16 says floor, the code behind the thesis results rounds).
+/// from zero (docs/METHOD.md stage 6; Eq. 3-16 says floor, the code behind the thesis results rounds).
 /// The derived lengths are computed in millimetres from the parameters and converted last.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MaskDimensions {
@@ -50,7 +50,7 @@ pub struct MaskDimensions {
 /// ```rust
 /// use gtd_mask::{dimensions, GripperParams};
 ///
-/// // SPEC.md's example: SCAR-E at 1 cm.
+/// // docs/METHOD.md's example: SCAR-E at 1 cm.
 /// let dims = dimensions(&GripperParams::scar_e(), 0.01)?;
 /// assert_eq!((dims.half, dims.side, dims.height), (13, 27, 9));
 /// assert_eq!((dims.r_t, dims.h_cl, dims.r_b), (4, 1, 5));

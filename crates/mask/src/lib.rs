@@ -6,11 +6,11 @@
 //! 1. [`GripperParams`] holds the geometry in millimetres and degrees (Tab. 3-2), with the
 //!    presets `scar-e`, `hubrobo` and `limbero` ([`GripperParams::preset`]).
 //! 2. [`dimensions`] converts it to voxels by R_voxel = 1/(cs·1000) (Eq. 3-15), rounding half
-//!    away from zero (SPEC.md; Eq. 3-16's floor is not what produced the thesis results): the
+//!    away from zero (docs/METHOD.md; Eq. 3-16's floor is not what produced the thesis results): the
 //!    half side (Eq. 3-6), the height H (Eq. 3-7), the palm radius R_T (Eq. 3-8), the clearance
 //!    H_cl (Eq. 3-9) and the bottom void radius R_B (Eq. 3-10), the derived ones computed in mm
 //!    first.
-//! 3. [`GripperMask::generate`] fills the array with [`MaskModel::Thesis`] (SPEC.md's reading of
+//! 3. [`GripperMask::generate`] fills the array with [`MaskModel::Thesis`] (docs/METHOD.md's reading of
 //!    Listing A.5, Eq. 3-11, 3-12, 3-14) or [`MaskModel::Cylindrical`] (Eq. 5-1, 5-2), and adds
 //!    `h_add` void layers above the pivot (`extra_sheet`, Sec. 3.2.4).
 //!
@@ -52,7 +52,7 @@
 //! the palm layer is the highest `z`).
 //!
 //! # Interpretations
-//! * Thesis model: exactly SPEC.md stage 6. The cone counts the depth from the palm,
+//! * Thesis model: exactly docs/METHOD.md stage 6. The cone counts the depth from the palm,
 //!   R_g(d) = R_T + (half − R_T)·d/H_cl, so the palm layer admits only the palm footprint and
 //!   there is no division when H_cl = 0 (no cone layer). Eq. 3-12 is read as its footnote
 //!   defines it (half chord of a circle of radius R_B at height h).

@@ -1,4 +1,4 @@
-//! The two mask geometries: SPEC.md's `thesis` model (Listing A.5, Eq. 3-11 … 3-14) and the
+//! The two mask geometries: docs/METHOD.md's `thesis` model (Listing A.5, Eq. 3-11 … 3-14) and the
 //! `cylindrical` alternative of thesis Sec. 5.1.1 (Eq. 5-1, 5-2) with the Sec. 5.1.2 option.
 
 use crate::{dimensions, GripperMask, GripperParams, MaskDimensions, MaskError};
@@ -9,7 +9,7 @@ pub const MODEL_NAMES: [&str; 3] = ["thesis", "cylindrical", "cylindrical-exclud
 /// Which geometry a generated mask follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MaskModel {
-    /// SPEC.md's `thesis` model (Listing A.5): a cone under the palm (Eq. 3-11), a solid body and
+    /// docs/METHOD.md's `thesis` model (Listing A.5): a cone under the palm (Eq. 3-11), a solid body and
     /// a bottom with a central void (Eq. 3-12, 3-10). Square in plan; every cell counted.
     #[default]
     Thesis,
@@ -66,8 +66,8 @@ impl ThesisRadii {
         }
     }
 
-    /// SPEC.md `thesis` model for a cell at squared distance `dc2` (DC², Eq. 3-14) from the
-    /// layer centre in layer `d`. The bands are tested in SPEC's precedence order: cone, last
+    /// docs/METHOD.md `thesis` model for a cell at squared distance `dc2` (DC², Eq. 3-14) from the
+    /// layer centre in layer `d`. The bands are tested in docs/METHOD.md's precedence order: cone, last
     /// layer, bottom, body. All comparisons are on squared integers, so they are exact.
     fn solid(&self, dc2: i128, d: i128) -> bool {
         let Self {
@@ -157,7 +157,7 @@ impl GripperMask {
     /// With R_T, H_cl, R_B, half and H in voxels and DC the distance of a cell centre from the
     /// layer centre (Eq. 3-14, `sqrt((x − half)² + (y − half)²)`):
     ///
-    /// * [`MaskModel::Thesis`] (SPEC.md stage 6, Listing A.5), first band that applies wins:
+    /// * [`MaskModel::Thesis`] (docs/METHOD.md stage 6, Listing A.5), first band that applies wins:
     ///   cone `d < H_cl`: solid iff DC ≤ R_T + (half − R_T)·d/H_cl (Eq. 3-11);
     ///   last layer `d = H − 1`: solid iff DC > R_B;
     ///   bottom `H − R_B ≤ d < H − 1`: solid iff DC > R_u,i = sqrt(max(0, 2·R_B·h − h²)),

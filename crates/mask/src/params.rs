@@ -78,7 +78,7 @@ impl GripperParams {
         }
     }
 
-    /// The HubRobo gripper (SPEC.md stage 6 preset values).
+    /// The HubRobo gripper (docs/METHOD.md stage 6 preset values).
     pub fn hubrobo() -> Self {
         Self {
             palm_diameter: 32.0,
@@ -94,7 +94,7 @@ impl GripperParams {
         }
     }
 
-    /// The LIMBERO gripper (SPEC.md stage 6 preset values).
+    /// The LIMBERO gripper (docs/METHOD.md stage 6 preset values).
     pub fn limbero() -> Self {
         Self {
             palm_diameter: 62.0,

@@ -1,5 +1,5 @@
 //! Masks as lists of voxels (`x,y,d` per line) — to load the mask of any other gripper
-//! (SPEC.md stage 6) and to export ours.
+//! (docs/METHOD.md stage 6) and to export ours.
 //!
 //! The format is described in the crate docs, section "Voxel lists".
 

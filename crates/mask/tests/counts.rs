@@ -1,4 +1,4 @@
-//! Per-layer solid counts of the thesis model, derived by hand from SPEC.md stage 6.
+//! Per-layer solid counts of the thesis model, derived by hand from docs/METHOD.md stage 6.
 //!
 //! Notation: R_voxel = 1/(cs·1000); every length is rounded half away from zero. With
 //! i = x − half, j = y − half, DC² = i² + j² (Eq. 3-14), so "DC ≤ r" is "i² + j² ≤ r²" and

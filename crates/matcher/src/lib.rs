@@ -2,7 +2,7 @@
 //! fits the gripper mask — thesis Sec. 2.5.6 and Sec. 3.2.5, Eq. 3-17 (Graspability
 //! `G = GSV / SSV`), Eq. 3-18 (penalty below the Threshold of Solid Voxels) and Listing A.6.
 //!
-//! # Definitions (SPEC stage 7)
+//! # Definitions (docs/METHOD.md stage 7)
 //! * **Pivots**: every solid voxel `p` whose x and y are at least `half` from the grid's x-y
 //!   border, i.e. `half ≤ p.x < nx − half` and likewise in y (Voxel_Clip).
 //! * **Subset** of `p`: x ∈ `[p.x − half, p.x + half]`, y likewise, and the layers from
@@ -58,7 +58,7 @@ use gtd_voxel::VoxelGrid;
 /// Default Threshold of Solid Voxels (thesis Sec. 3.2.5, Tab. 2-1).
 pub const DEFAULT_TSV: u32 = 120;
 
-/// `G` at or above which the TSV penalty applies (SPEC stage 7).
+/// `G` at or above which the TSV penalty applies (docs/METHOD.md stage 7).
 pub const PENALTY_MIN_G: f64 = 0.6;
 
 /// Matching parameters.
@@ -118,7 +118,7 @@ pub enum MatchError {
     },
 }
 
-/// The penalised Graspability `G_P` of Eq. 3-18 as SPEC stage 7 fixes it.
+/// The penalised Graspability `G_P` of Eq. 3-18 as docs/METHOD.md stage 7 fixes it.
 ///
 /// ```rust
 /// use gtd_matcher::penalized_graspability;
@@ -157,7 +157,7 @@ pub fn score_from_counts(
     }
 }
 
-/// The pivots of SPEC stage 7 in increasing linear index: solid voxels with
+/// The pivots of docs/METHOD.md stage 7 in increasing linear index: solid voxels with
 /// `half ≤ i < nx − half` and `half ≤ j < ny − half`.
 ///
 /// ```rust

@@ -1,4 +1,4 @@
-//! The detector's configuration: every parameter of SPEC.md, serde + TOML, and the thesis presets
+//! The detector's configuration: every parameter of docs/METHOD.md, serde + TOML, and the thesis presets
 //! of Tab. 2-1.
 
 use serde::{Deserialize, Serialize};
@@ -44,7 +44,7 @@ pub struct GripperConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum MaskModelName {
-    /// SPEC stage 6 `thesis` model (Listing A.5).
+    /// docs/METHOD.md stage 6 `thesis` model (Listing A.5).
     #[default]
     Thesis,
     /// The cylindrical model of thesis Sec. 5.1.1.
@@ -59,7 +59,7 @@ pub type GripperParamsConfig = gtd_mask::GripperParams;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GridConfig {
-    /// Voxel edge length [m] (SPEC stage 5, default 0.01).
+    /// Voxel edge length \[m\] (docs/METHOD.md stage 5, default 0.01).
     pub voxel_size: f64,
     /// Largest grid accepted, in cells; larger grids are refused before allocation.
     pub cell_budget: u64,
@@ -69,13 +69,13 @@ pub struct GridConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MatchingConfig {
-    /// Threshold of solid voxels for the penalty (SPEC stage 7).
+    /// Threshold of solid voxels for the penalty (docs/METHOD.md stage 7).
     pub tsv: i64,
     /// Void layers above the pivot (H_add, `extra_sheet`).
     pub h_add: i64,
     /// G_P at or above which a voxel is graspable (0.8; 0.9 for scenario 3).
     pub graspability_threshold: f64,
-    /// Terrain-frame z below which voxels are ground (Tab. 2-1 "zero-plane threshold") [m].
+    /// Terrain-frame z below which voxels are ground (Tab. 2-1 "zero-plane threshold") \[m\].
     pub ground_threshold: f64,
 }
 
@@ -83,17 +83,17 @@ pub struct MatchingConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PreprocessConfig {
-    /// Voxel-grid centroid downsampling at leaf = voxel size (SPEC stage 2).
+    /// Voxel-grid centroid downsampling at leaf = voxel size (docs/METHOD.md stage 2).
     pub downsample: bool,
-    /// Delaunay interpolation of occluded areas (SPEC stage 4).
+    /// Delaunay interpolation of occluded areas (docs/METHOD.md stage 4).
     pub interpolate: bool,
-    /// Override of the Eq. 3-5 grid spacing [m].
+    /// Override of the Eq. 3-5 grid spacing \[m\].
     pub interp_spacing: Option<f64>,
-    /// Triangles with a longer edge are not used for interpolation [m].
+    /// Triangles with a longer edge are not used for interpolation \[m\].
     pub interp_max_edge: Option<f64>,
 }
 
-/// How z_T of the terrain frame is oriented (SPEC stage 3).
+/// How z_T of the terrain frame is oriented (docs/METHOD.md stage 3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OrientationConfig {
@@ -122,7 +122,7 @@ pub enum OrientationModeName {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Criterion {
-    /// Graspable pivots near a convex peak (SPEC stage 9).
+    /// Graspable pivots near a convex peak (docs/METHOD.md stage 9).
     #[default]
     Combined,
     /// Graspable pivots alone.
@@ -142,21 +142,21 @@ pub enum CurvatureScope {
     Candidates,
 }
 
-/// Convex peaks, combined criterion and targets (SPEC stages 8–9).
+/// Convex peaks, combined criterion and targets (docs/METHOD.md stages 8–9).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CurvatureConfig {
     /// Run the curvature stage and produce targets.
     pub enabled: bool,
-    /// Neighbourhood radius [m] (0.09 for SCAR-E, 0.03 for HubRobo).
+    /// Neighbourhood radius \[m\] (0.09 for SCAR-E, 0.03 for HubRobo).
     pub radius: f64,
     /// Fewer neighbours than this leaves a point unclassified.
     pub min_neighbors: usize,
     /// Gaussian curvature floor for a peak [1/m²].
     pub k_min: f64,
-    /// Distance from a graspable pivot to a peak [m]; default 1.5 · voxel size.
+    /// Distance from a graspable pivot to a peak \[m\]; default 1.5 · voxel size.
     pub peak_distance: Option<f64>,
-    /// Clustering tolerance [m]; default the palm diameter.
+    /// Clustering tolerance \[m\]; default the palm diameter.
     pub cluster_tolerance: Option<f64>,
     /// Which points feed the targets.
     pub criterion: Criterion,

@@ -1,7 +1,7 @@
 //! Composes the SRL-GTD stages into one detector: point cloud (or a camera rig's depth images)
 //! in, Graspability Map, Curvature Map and ranked graspable targets out.
 //!
-//! Stage order (SPEC.md; thesis Sec. 3.2, Fig. 3-2): non-finite filter → voxel-grid
+//! Stage order (docs/METHOD.md; thesis Sec. 3.2, Fig. 3-2): non-finite filter → voxel-grid
 //! downsampling (leaf = voxel size) → regression plane and terrain frame → interpolation (if on)
 //! → voxel grid → voxel matching → ground flag → convex peaks → combined criterion → targets.
 //! The [`Pipeline`] builds the gripper mask once and can be run on many clouds; every

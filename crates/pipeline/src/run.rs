@@ -31,7 +31,7 @@ pub struct StageTime {
     pub ms: f64,
 }
 
-/// A graspable target in both frames (SPEC stage 9).
+/// A graspable target in both frames (docs/METHOD.md stage 9).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TargetReport {
     /// 1 = best.
@@ -82,7 +82,7 @@ pub struct Detection {
     pub curvature: Option<Vec<PointCurvature>>,
     /// Points of `surface_cloud` where curvature was evaluated (with at least one neighbour).
     pub curvature_evaluated: usize,
-    /// Pivot indices that passed the combined criterion (SPEC stage 9).
+    /// Pivot indices that passed the combined criterion (docs/METHOD.md stage 9).
     pub combined: Vec<usize>,
     /// Ranked targets, best first.
     pub targets: Vec<TargetReport>,
@@ -203,7 +203,7 @@ impl Pipeline {
     }
 
     /// Runs the real-time case: merges the rig's depth images into one robot-frame cloud
-    /// (SPEC stages 1–2), then [`Pipeline::run`]. The merge time is reported as stage `merge`.
+    /// (docs/METHOD.md stages 1–2), then [`Pipeline::run`]. The merge time is reported as stage `merge`.
     ///
     /// # Errors
     /// Any stage's error.

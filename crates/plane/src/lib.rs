@@ -10,10 +10,10 @@
 //! * z_T is ±n_T, oriented by the viewpoint rule of Eq. 2-16 (z_T = n_T if r_CT·n_T < 0, so z_T
 //!   points from the plane toward the side the viewpoint is on — the sky for a sensor looking
 //!   down), or by an "up" hint when the viewpoint rule is ill-conditioned ([`OrientationPolicy`]:
-//!   the viewpoint lies nearly in the plane, as SPEC says, or inside the cloud's slab, which
-//!   SPEC's angle test misses for world-frame maps whose origin is right under the centroid);
+//!   the viewpoint lies nearly in the plane, as docs/METHOD.md says, or inside the cloud's slab, which
+//!   docs/METHOD.md's angle test misses for world-frame maps whose origin is right under the centroid);
 //! * y_T = (r_CT × z_T)/‖r_CT × z_T‖ (Eq. 2-17) and x_T = y_T × z_T. The thesis writes
-//!   x_T = z_T × y_T (Eq. 2-18), which gives a left-handed frame; SPEC requires a right-handed
+//!   x_T = z_T × y_T (Eq. 2-18), which gives a left-handed frame; docs/METHOD.md requires a right-handed
 //!   one, so this crate uses y_T × z_T. When r_CT is nearly parallel to z_T the input x axis
 //!   projected onto the plane is used instead;
 //! * points are mapped with P_T = Rᵀ(P − r_CT) (Eq. 2-20/2-21, [`TerrainFrame::to_terrain`]).
@@ -316,10 +316,10 @@ fn symmetric_eigen_3x3(matrix: [[f64; 3]; 3]) -> ([f64; 3], [DVec3; 3]) {
 /// Which rule [`terrain_frame`] uses to orient z_T.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum OrientationMode {
-    /// SPEC default: the viewpoint rule of Eq. 2-16, falling back to the up hint when it is
+    /// docs/METHOD.md default: the viewpoint rule of Eq. 2-16, falling back to the up hint when it is
     /// ill-conditioned — typical for pre-scanned maps in a world frame whose origin lies on the
     /// ground: when |r̂_CT·n_T| < [`VIEWPOINT_CONDITION_MIN`] (r_CT relative to the viewpoint),
-    /// as SPEC says, and also when more than [`VIEWPOINT_MAX_FRACTION_BEYOND`] of the points
+    /// as docs/METHOD.md says, and also when more than [`VIEWPOINT_MAX_FRACTION_BEYOND`] of the points
     /// lie beyond the viewpoint along the normal (the viewpoint is inside the terrain slab).
     #[default]
     Auto,

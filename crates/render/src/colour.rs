@@ -1,4 +1,4 @@
-//! Colour scales of the maps (SPEC "Maps", thesis Sec. 3.2.7).
+//! Colour scales of the maps (docs/METHOD.md "Maps", thesis Sec. 3.2.7).
 
 /// Tolerance of the class boundaries, as in `gtd-eval`: a G_P of 0.8 read from text (or
 /// computed as 0.1·8) falls in the class that starts at 0.8.

@@ -1,5 +1,5 @@
 //! Map rendering: the Graspability Map and the Curvature Map of SRL-GTD as PNG images, and a
-//! self-contained HTML 3-D viewer (thesis Sec. 3.2.7, SPEC "Maps").
+//! self-contained HTML 3-D viewer (thesis Sec. 3.2.7, docs/METHOD.md "Maps").
 //!
 //! The renderers take plain data — [`MapPoint`]s in the terrain frame and ranked
 //! [`TargetMark`]s — so the caller decides where maps come from:
@@ -14,7 +14,7 @@
 //!   zoom, colour by graspability, height or curvature, a graspability threshold slider and
 //!   the ranked target list.
 //!
-//! Colours (SPEC "Maps"): graspability in discrete classes from red (not graspable) through
+//! Colours (docs/METHOD.md "Maps"): graspability in discrete classes from red (not graspable) through
 //! orange and yellow to dark green (fully graspable), ground white
 //! ([`GRASPABILITY_CLASSES`], [`graspability_colour`]); curvature map: surface grey, convex
 //! peaks blue, combined points dark green ([`CURVATURE_COLOURS`]).

@@ -58,9 +58,9 @@ impl SurfaceKind {
 /// One evaluated voxel (pivot) of the Graspability Map.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MapRow {
-    /// Voxel centre, terrain frame [m].
+    /// Voxel centre, terrain frame \[m\].
     pub terrain: DVec3,
-    /// Voxel centre, input frame [m].
+    /// Voxel centre, input frame \[m\].
     pub input: DVec3,
     /// Penalised graspability G_P.
     pub graspability: f64,
@@ -81,9 +81,9 @@ pub struct MapRow {
 /// One point of the Curvature Map (the voxelized surface cloud).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SurfaceRow {
-    /// Terrain frame [m].
+    /// Terrain frame \[m\].
     pub terrain: DVec3,
-    /// Input frame [m].
+    /// Input frame \[m\].
     pub input: DVec3,
     /// Principal curvatures k1 ≥ k2 [1/m] (NaN where not evaluated).
     pub k1: f64,
@@ -98,11 +98,11 @@ pub struct SurfaceRow {
 /// A point in both frames, as written to targets.json.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Xyz {
-    /// x [m].
+    /// x \[m\].
     pub x: f64,
-    /// y [m].
+    /// y \[m\].
     pub y: f64,
-    /// z [m].
+    /// z \[m\].
     pub z: f64,
 }
 
@@ -156,11 +156,11 @@ pub struct TargetsFile {
 /// `voxels.json` (with `voxels.csv` holding the solid cells).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct VoxelsFile {
-    /// Corner of cell (0, 0, 0), terrain frame [m].
+    /// Corner of cell (0, 0, 0), terrain frame \[m\].
     pub origin: [f64; 3],
     /// Always `terrain`.
     pub frame: String,
-    /// Voxel edge [m].
+    /// Voxel edge \[m\].
     pub voxel_size: f64,
     /// Cells per axis.
     pub dimensions: [usize; 3],

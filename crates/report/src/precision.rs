@@ -11,11 +11,11 @@ use glam::DVec3;
      merge; store the cloud as float64 (PCD `SIZE 8`, PLY `double`) or shift it near the origin"
 )]
 pub struct PrecisionError {
-    /// Largest absolute coordinate [m].
+    /// Largest absolute coordinate \[m\].
     pub magnitude: f64,
-    /// f32 spacing there [m].
+    /// f32 spacing there \[m\].
     pub spacing: f64,
-    /// Voxel size [m].
+    /// Voxel size \[m\].
     pub voxel_size: f64,
 }
 

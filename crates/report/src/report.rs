@@ -60,7 +60,7 @@ pub struct RotationColumns {
 /// The terrain frame Σ_T and how it was chosen (thesis Eq. 2-13 … 2-21).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FrameReport {
-    /// Origin of Σ_T in the input frame [m].
+    /// Origin of Σ_T in the input frame \[m\].
     pub origin: [f64; 3],
     /// Axes of Σ_T in the input frame.
     pub rotation_columns: RotationColumns,
@@ -68,9 +68,9 @@ pub struct FrameReport {
     pub orientation_rule: String,
     /// Rule that chose x_T, y_T.
     pub axis_rule: String,
-    /// RMS distance of the points to the regression plane [m].
+    /// RMS distance of the points to the regression plane \[m\].
     pub rms_distance_to_plane: f64,
-    /// Angle between z_T and the input z axis [deg].
+    /// Angle between z_T and the input z axis \[deg\].
     pub tilt_from_input_z_deg: f64,
 }
 
@@ -100,9 +100,9 @@ impl FrameReport {
 pub struct GridReport {
     /// Cells per axis.
     pub dimensions: [usize; 3],
-    /// Voxel edge [m].
+    /// Voxel edge \[m\].
     pub voxel_size: f64,
-    /// Corner of cell (0, 0, 0) in the terrain frame [m].
+    /// Corner of cell (0, 0, 0) in the terrain frame \[m\].
     pub origin_terrain: [f64; 3],
     /// Solid cells.
     pub solid: usize,
@@ -145,7 +145,7 @@ pub struct RunInfo {
     pub input_label: String,
     /// Non-finite points the reader dropped before the pipeline saw the cloud.
     pub reader_dropped_non_finite: usize,
-    /// Time spent reading the input [ms] (reported apart from the stage times).
+    /// Time spent reading the input \[ms\] (reported apart from the stage times).
     pub read_ms: f64,
     /// Frame of the map coordinates.
     pub frame: MapFrame,
@@ -166,7 +166,7 @@ pub struct Report {
     pub points: PointCounts,
     /// The terrain frame.
     pub terrain_frame: FrameReport,
-    /// Interpolation grid spacing [m], when interpolation ran.
+    /// Interpolation grid spacing \[m\], when interpolation ran.
     pub interpolation_spacing: Option<f64>,
     /// The grid.
     pub grid: GridReport,
@@ -188,7 +188,7 @@ pub struct Report {
     pub warnings: Vec<String>,
     /// The effective configuration (preset plus every override).
     pub config: Config,
-    /// Wall times [ms]: `read_input`, each stage, `total_stages`.
+    /// Wall times \[ms\]: `read_input`, each stage, `total_stages`.
     pub times_ms: BTreeMap<String, f64>,
 }
 

@@ -1,4 +1,4 @@
-//! Rig files: a TOML description of a multi-camera depth rig (SPEC stage 2, thesis Sec. 3.1.8).
+//! Rig files: a TOML description of a multi-camera depth rig (docs/METHOD.md stage 2, thesis Sec. 3.1.8).
 //!
 //! ```toml
 //! [[camera]]

@@ -16,7 +16,7 @@ use crate::rng::SplitMix64;
 use crate::shapes::{finite_point, positive};
 use crate::SceneError;
 
-/// Smallest sphere-tracing step [m] for rocks and hills.
+/// Smallest sphere-tracing step \[m\] for rocks and hills.
 ///
 /// Each such solid has a signed function `f` (negative inside) with a Lipschitz bound `L`, so
 /// `f/L` bounds the distance to the surface from below; the tracer steps by `max(f/L, MIN_STEP)`,
@@ -183,12 +183,12 @@ pub struct Rock {
     noise: Vec<NoiseTerm>,
     /// Lipschitz bound of the world-space signed function.
     lipschitz: f64,
-    /// Radius of the bounding ball around `centre` [m].
+    /// Radius of the bounding ball around `centre` \[m\].
     bounding_radius: f64,
 }
 
 impl Rock {
-    /// Random rock with footprint centred on `(x, y)` and typical half-width `scale` [m]; about
+    /// Random rock with footprint centred on `(x, y)` and typical half-width `scale` \[m\]; about
     /// a third of its height is sunk below the ground so the visible sides are steep.
     pub fn random(x: f64, y: f64, scale: f64, seed: u64) -> Result<Self, SceneError> {
         positive("rock.scale", scale)?;
@@ -299,7 +299,7 @@ impl Rock {
         )
     }
 
-    /// Centre of the (partly sunk) superellipsoid [m].
+    /// Centre of the (partly sunk) superellipsoid \[m\].
     pub fn centre(&self) -> DVec3 {
         self.centre
     }
@@ -362,7 +362,7 @@ impl Rock {
             .map(|t| top - t)
     }
 
-    /// Highest point of the rock [m] (sampled on a coarse grid over the footprint).
+    /// Highest point of the rock \[m\] (sampled on a coarse grid over the footprint).
     pub fn top_height(&self) -> f64 {
         let (min, max) = self.bounds();
         let steps = 24;
@@ -431,11 +431,11 @@ impl Implicit for Hills {
 /// A Gaussian bump of a [`Hills`] terrain.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bump {
-    /// Centre in x-y [m].
+    /// Centre in x-y \[m\].
     pub centre: DVec2,
-    /// Height [m], non-negative.
+    /// Height \[m\], non-negative.
     pub amplitude: f64,
-    /// Standard deviation of the Gaussian profile [m].
+    /// Standard deviation of the Gaussian profile \[m\].
     pub sigma: f64,
 }
 
@@ -553,7 +553,7 @@ impl Hills {
         bowl + self.tilt.length() + bumps
     }
 
-    /// Half side lengths of the terrain's footprint [m].
+    /// Half side lengths of the terrain's footprint \[m\].
     pub fn half_extent(&self) -> DVec2 {
         self.half_extent
     }

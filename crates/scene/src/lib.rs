@@ -3,7 +3,7 @@
 //!
 //! This crate produces the *inputs* of the pipeline. It models the test scenarios of thesis
 //! Sec. 4.2 — scenario 1, the primitive shapes of Sec. 4.2.1 ([`Scene::primitives`], exactly
-//! SPEC's layout), scenario 2, slopes and bumps of Sec. 4.2.2 ([`Scene::slopes`]), and a seeded
+//! docs/METHOD.md's layout), scenario 2, slopes and bumps of Sec. 4.2.2 ([`Scene::slopes`]), and a seeded
 //! field of irregular, steep rocks in the spirit of scenario 4, Sec. 4.2.4 ([`Scene::rocks`]) —
 //! and the two ways the thesis acquires terrain:
 //!

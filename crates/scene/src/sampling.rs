@@ -32,7 +32,7 @@ pub const MAX_SAMPLE_POINTS: u64 = 50_000_000;
 /// Stream offsets so jitter and noise draws of a row never share a stream.
 const JITTER_STREAM: u64 = 0;
 const NOISE_STREAM: u64 = 1 << 40;
-/// Bisection stops when the bracket along the segment is shorter than this [m].
+/// Bisection stops when the bracket along the segment is shorter than this \[m\].
 const FACE_BISECTION_TOLERANCE: f64 = 1e-9;
 
 /// One grid cell: its jittered top sample and the height at its centre.

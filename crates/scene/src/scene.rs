@@ -194,7 +194,7 @@ impl Scene {
         best
     }
 
-    /// Scenario 1 of the thesis (Sec. 4.2.1), exactly as SPEC defines it: a 3 m × 3 m ground and
+    /// Scenario 1 of the thesis (Sec. 4.2.1), exactly as docs/METHOD.md defines it: a 3 m × 3 m ground and
     /// three rows of five shapes at x = −1.0, −0.5, 0, 0.5, 1.0 — hemispheres at y = −1.0 of
     /// radius 0.25 … 0.05; half capsules along y at y = 0 of radius × length 0.15 × 0.6 …
     /// 0.05 × 0.2; cones at y = +1.0 of base radius 0.15 and height 0.20 … 0.05. Objects are

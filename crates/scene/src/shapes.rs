@@ -10,7 +10,7 @@ use crate::SceneError;
 /// The ground: the rectangle `|x| ≤ half_extent.x`, `|y| ≤ half_extent.y` of the plane `z = 0`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ground {
-    /// Half side lengths in x and y [m] (a 3 m × 3 m ground has `(1.5, 1.5)`).
+    /// Half side lengths in x and y \[m\] (a 3 m × 3 m ground has `(1.5, 1.5)`).
     pub half_extent: DVec2,
 }
 
@@ -39,9 +39,9 @@ impl Ground {
 /// plane through `centre`, normally the ground).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hemisphere {
-    /// Centre of the flat base [m].
+    /// Centre of the flat base \[m\].
     pub centre: DVec3,
-    /// Radius [m].
+    /// Radius \[m\].
     pub radius: f64,
 }
 
@@ -69,11 +69,11 @@ impl Hemisphere {
 /// runs through `centre` parallel to y; the flat face lies on the plane `z = centre.z`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HalfCapsule {
-    /// Centre of the axis (and of the flat base) [m].
+    /// Centre of the axis (and of the flat base) \[m\].
     pub centre: DVec3,
-    /// Radius of the cylinder and of the end caps [m].
+    /// Radius of the cylinder and of the end caps \[m\].
     pub radius: f64,
-    /// Total length along y, caps included [m]; at least `2·radius`.
+    /// Total length along y, caps included \[m\]; at least `2·radius`.
     pub length: f64,
 }
 
@@ -126,11 +126,11 @@ impl HalfCapsule {
 /// Upright right circular cone with its base disc centred on `base_centre`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cone {
-    /// Centre of the base disc [m].
+    /// Centre of the base disc \[m\].
     pub base_centre: DVec3,
-    /// Base radius [m].
+    /// Base radius \[m\].
     pub base_radius: f64,
-    /// Height from base to apex [m].
+    /// Height from base to apex \[m\].
     pub height: f64,
 }
 
@@ -191,9 +191,9 @@ impl Cone {
 /// Axis-aligned box `[min, max]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cuboid {
-    /// Lower corner [m].
+    /// Lower corner \[m\].
     pub min: DVec3,
-    /// Upper corner [m].
+    /// Upper corner \[m\].
     pub max: DVec3,
 }
 

@@ -4,7 +4,7 @@
 //! The grid's origin is the per-axis minimum of the cloud, its dimensions are
 //! `floor((max − min) / cs) + 1` per axis, and a point lands in voxel `floor((p − min) / cs)`, so a
 //! point exactly on a voxel boundary lands in the upper voxel. Listing A.4 adds `cs/4` in the wrong
-//! unit; that offset is deliberately not copied (see `SPEC.md`, stage 5).
+//! unit; that offset is deliberately not copied (see `docs/METHOD.md`, stage 5).
 //!
 //! A grid larger than a configured cell budget is refused with [`VoxelError::BudgetExceeded`],
 //! which names the requested dimensions, before anything is allocated.
@@ -137,7 +137,7 @@ fn axis_dim(extent: f64, voxel_size: f64) -> u64 {
 }
 
 impl VoxelGrid {
-    /// Voxelizes `points` (SPEC stage 5): origin = per-axis minimum, dims =
+    /// Voxelizes `points` (docs/METHOD.md stage 5): origin = per-axis minimum, dims =
     /// `floor((max − min)/voxel_size) + 1`, point `p` sets voxel `floor((p − min)/voxel_size)`.
     ///
     /// ```rust

@@ -5,7 +5,7 @@ use gtd_mask::GripperMask;
 use gtd_matcher::PivotScore;
 use gtd_voxel::VoxelGrid;
 
-/// SPEC stage 7 written as directly as possible: every pivot, every mask cell, `grid.get`.
+/// docs/METHOD.md stage 7 written as directly as possible: every pivot, every mask cell, `grid.get`.
 pub fn reference(grid: &VoxelGrid, mask: &GripperMask, tsv: u32) -> Vec<PivotScore> {
     let [nx, ny, _] = grid.dims();
     let half = mask.half();
