@@ -34,6 +34,7 @@
 mod column;
 mod depth_png;
 mod error;
+mod lzf;
 mod pcd;
 mod ply;
 
@@ -46,6 +47,7 @@ pub use depth_png::{
     read_depth_png, read_png_dimensions, write_depth_png, write_rgb_png, MAX_IMAGE_PIXELS,
 };
 pub use error::{IoError, WithPath};
+pub use lzf::LzfError;
 pub use pcd::MAX_PCD_UNCOMPRESSED_BYTES;
 pub use pcd::{
     read_pcd, read_pcd_file, write_pcd, write_pcd_with, write_pcd_with_options, PcdFormat,

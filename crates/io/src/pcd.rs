@@ -825,8 +825,8 @@ fn decode_compressed(header: &Header, data: &[u8], sink: &mut Sink) -> Result<()
             ),
         ));
     }
-    let columns = lzf::decompress(payload, uncompressed_size)
-        .map_err(|e| data_err(kind, format!("corrupt LZF payload ({e:?})")))?;
+    let columns = crate::lzf::decompress(payload, uncompressed_size)
+        .map_err(|e| data_err(kind, format!("corrupt LZF payload: {e}")))?;
     if columns.len() != uncompressed_size {
         return Err(data_err(
             kind,
@@ -1208,24 +1208,9 @@ fn push_xyz_le(p: DVec3, xyz_f64: bool, out: &mut Vec<u8>) {
     }
 }
 
-/// LZF-compresses `data`; incompressible data is stored as literal runs, which is valid LZF
-/// (the `lzf` crate refuses to emit output longer than its input).
+/// LZF-compresses `data` (the project's own safe encoder, [`crate::lzf`]).
 fn lzf_compress(data: &[u8]) -> Vec<u8> {
-    if data.is_empty() {
-        return Vec::new();
-    }
-    match lzf::compress(data) {
-        Ok(c) => c,
-        Err(_) => {
-            let mut out = Vec::with_capacity(data.len() + data.len() / 32 + 1);
-            for run in data.chunks(32) {
-                // A control byte below 32 announces a literal run of (byte + 1) bytes.
-                out.push((run.len() - 1) as u8);
-                out.extend_from_slice(run);
-            }
-            out
-        }
-    }
+    crate::lzf::compress(data)
 }
 
 /// Checks extra columns against the point count and PCD naming rules.
