@@ -374,7 +374,7 @@ fn config(dir: &Path) -> Result<()> {
     write(
         dir,
         "hubrobo.toml",
-        b"[gripper]\npreset = \"hubrobo\"\n[matching]\nh_add = 2\ntsv = 10\n[orientation]\nup = [0.0, 0.0, -1.0]\n",
+        b"[gripper]\npreset = \"hubrobo\"\nh_add = 2\n[matching]\ntsv = 10\n[orientation]\nup = [0.0, 0.0, -1.0]\n",
     )?;
     Ok(())
 }

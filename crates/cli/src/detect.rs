@@ -49,8 +49,8 @@ pub struct DetectArgs {
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub tsv: Option<i64>,
     /// Void layers above the pivot (H_add).
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
-    pub h_add: Option<i64>,
+    #[arg(long, value_name = "N")]
+    pub h_add: Option<usize>,
     /// Interpolate occluded areas (Delaunay).
     #[arg(long, value_enum, value_name = "on|off")]
     pub interpolate: Option<OnOff>,
@@ -148,7 +148,7 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
         c.matching.tsv = v;
     }
     if let Some(v) = a.h_add {
-        c.matching.h_add = v;
+        c.gripper.h_add = v;
     }
     if let Some(v) = a.interpolate {
         c.preprocess.interpolate = v == OnOff::On;
@@ -196,8 +196,7 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
     let pipeline = match &a.mask_csv {
         Some(path) => {
             let text = gtd_io::read_regular_text(path).map_err(CliError::io)?;
-            let h_add = usize::try_from(config.matching.h_add).unwrap_or(0);
-            let mask = gtd_mask::GripperMask::from_voxel_csv(&text, h_add)
+            let mask = gtd_mask::GripperMask::from_voxel_csv(&text, config.gripper.h_add)
                 .map_err(|e| CliError::file(path, e))?;
             Pipeline::with_mask(config, mask)?
         }

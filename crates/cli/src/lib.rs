@@ -106,7 +106,7 @@ fn print_presets() {
                 "{:<20} {:>9} {:>6} {:>5} {:>7} {:>9} {:>7}  {}",
                 name,
                 c.grid.voxel_size,
-                c.matching.h_add,
+                c.gripper.h_add,
                 c.matching.tsv,
                 if c.preprocess.interpolate {
                     "yes"

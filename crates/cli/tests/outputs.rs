@@ -161,7 +161,7 @@ fn a_preset_in_a_config_file_starts_from_that_preset() {
     let c = &report(&out)["config"];
     assert_eq!(c["preset"], "scenario1");
     assert_eq!(c["grid"]["voxel_size"], 0.005);
-    assert_eq!(c["matching"]["h_add"], 5);
+    assert_eq!(c["gripper"]["h_add"], 5);
     assert_eq!(c["preprocess"]["interpolate"], true);
     assert_eq!(report(&out)["grid"]["voxel_size"], 0.005);
 
@@ -182,7 +182,7 @@ fn a_preset_in_a_config_file_starts_from_that_preset() {
     assert_eq!(c["preset"], "scenario1");
     assert_eq!(c["grid"]["voxel_size"], 0.005);
     assert_eq!(c["matching"]["tsv"], 90);
-    assert_eq!(c["matching"]["h_add"], 5);
+    assert_eq!(c["gripper"]["h_add"], 5);
 
     // Two different presets are a conflict, not a silent choice.
     let o = gtd(&[

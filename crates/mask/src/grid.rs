@@ -18,6 +18,9 @@ pub struct GripperMask {
     solid: Vec<bool>,
     /// Same layout as `solid`.
     counted: Vec<bool>,
+    /// Bits of the voxel edge \[m\] the mask was made for (`None`: not known, e.g. a bare cell
+    /// list); bits so that the mask stays `Eq`.
+    voxel_size_bits: Option<u64>,
 }
 
 impl GripperMask {
@@ -72,7 +75,28 @@ impl GripperMask {
             h_add,
             solid,
             counted,
+            voxel_size_bits: None,
         })
+    }
+
+    /// The voxel edge \[m\] this mask was made for, when known ([`GripperMask::generate`]
+    /// records it; a voxel list does not know it until [`GripperMask::with_voxel_size`]).
+    /// A matcher refuses a grid of another voxel size.
+    pub fn voxel_size(&self) -> Option<f64> {
+        self.voxel_size_bits.map(f64::from_bits)
+    }
+
+    /// The same mask, recorded as made for voxels of `voxel_size` metres.
+    ///
+    /// ```rust
+    /// let mask = gtd_mask::GripperMask::from_cells(1, 1, 0, vec![true], None)?;
+    /// assert_eq!(mask.voxel_size(), None);
+    /// assert_eq!(mask.with_voxel_size(0.01).voxel_size(), Some(0.01));
+    /// # Ok::<(), gtd_mask::MaskError>(())
+    /// ```
+    pub fn with_voxel_size(mut self, voxel_size: f64) -> Self {
+        self.voxel_size_bits = Some(voxel_size.to_bits());
+        self
     }
 
     /// Edge length of a layer in voxels (odd).

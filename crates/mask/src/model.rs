@@ -239,6 +239,7 @@ impl GripperMask {
         )
         .then_some(counted);
         Self::from_cells(side, height, h_add, solid, counted)
+            .map(|mask| mask.with_voxel_size(voxel_size_m))
     }
 }
 

@@ -346,7 +346,9 @@ impl GripperMask {
     /// let mask = GripperMask::generate(&GripperParams::scar_e(), 0.01, MaskModel::Thesis, 1)?;
     /// let csv = mask.to_voxel_csv();
     /// assert!(csv.starts_with("# gtd-mask side=27 height=9\n"));
-    /// assert_eq!(GripperMask::from_voxel_csv(&csv, mask.h_add())?, mask);
+    /// let back = GripperMask::from_voxel_csv(&csv, mask.h_add())?;
+    /// // The list carries no voxel size: record it to compare.
+    /// assert_eq!(back.with_voxel_size(0.01), mask);
     /// # Ok::<(), gtd_mask::MaskError>(())
     /// ```
     pub fn to_voxel_csv(&self) -> String {

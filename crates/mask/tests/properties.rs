@@ -166,7 +166,9 @@ proptest! {
     ) {
         if let Ok(mask) = GripperMask::generate(&params, voxel_size, MODELS[model_index], h_add) {
             let back = GripperMask::from_voxel_csv(&mask.to_voxel_csv(), h_add).unwrap();
-            prop_assert_eq!(back, mask);
+            // A voxel list does not carry the voxel size: the caller records it.
+            prop_assert_eq!(back.voxel_size(), None);
+            prop_assert_eq!(back.with_voxel_size(voxel_size), mask);
         }
     }
 

@@ -91,7 +91,7 @@ pub struct PivotScore {
 }
 
 /// Errors of matching; each names the argument at fault.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MatchError {
     /// A pivot passed to [`match_pivots`] is not inside the clipped region of the grid.
     #[error(
@@ -107,6 +107,18 @@ pub enum MatchError {
         dims: [usize; 3],
         /// Half side of the mask.
         half: usize,
+    },
+    /// The mask was made for another voxel size than the grid's: its cells would stand for
+    /// other lengths than the grid's, and every score would be wrong.
+    #[error(
+        "the mask was made for {mask_voxel_size} m voxels, the grid has {grid_voxel_size} m \
+         voxels (build the mask at the grid's voxel size)"
+    )]
+    VoxelSizeMismatch {
+        /// The mask's voxel size [m].
+        mask_voxel_size: f64,
+        /// The grid's voxel size [m].
+        grid_voxel_size: f64,
     },
     /// The mask has more cells than a `u32` SSV can count.
     #[error("mask of side {side} and {layers} layers (height + h_add) has more cells than u32")]
@@ -185,8 +197,23 @@ pub fn match_grid(
     mask: &GripperMask,
     params: &MatchParams,
 ) -> Result<Vec<PivotScore>, MatchError> {
+    check_voxel_size(grid, mask)?;
     let pivots = pivots(grid, mask.half());
     engine::score_pivots(grid, mask, params, &pivots)
+}
+
+/// Refuses a mask recorded for another voxel size (relative tolerance 10⁻⁹).
+fn check_voxel_size(grid: &VoxelGrid, mask: &GripperMask) -> Result<(), MatchError> {
+    if let Some(m) = mask.voxel_size() {
+        let g = grid.voxel_size();
+        if (m - g).abs() > 1e-9 * m.abs().max(g.abs()) {
+            return Err(MatchError::VoxelSizeMismatch {
+                mask_voxel_size: m,
+                grid_voxel_size: g,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Scores the given voxels as pivots, in the given order. The voxels need not be solid, but each
@@ -216,6 +243,7 @@ pub fn match_pivots(
     pivots: &[[usize; 3]],
 ) -> Result<Vec<PivotScore>, MatchError> {
     let [nx, ny, nz] = grid.dims();
+    check_voxel_size(grid, mask)?;
     let half = mask.half();
     for (position, &index) in pivots.iter().enumerate() {
         let [i, j, k] = index;

@@ -311,3 +311,22 @@ fn thread_count_does_not_change_the_result() {
     assert!(one.len() > 10_000);
     assert_same(&one, &four);
 }
+
+/// A mask made at 5 mm is refused on a 1 cm grid (typed error), accepted at its own size.
+#[test]
+fn a_mask_of_another_voxel_size_is_refused() {
+    let params = gtd_mask::GripperParams::preset("scar-e").unwrap();
+    let mask = GripperMask::generate(&params, 0.005, gtd_mask::MaskModel::Thesis, 1).unwrap();
+    assert_eq!(mask.voxel_size(), Some(0.005));
+    let grid = VoxelGrid::empty(glam::DVec3::ZERO, 0.01, [80, 80, 20], 1 << 20).unwrap();
+    let err = gtd_matcher::match_grid(&grid, &mask, &MatchParams::default()).unwrap_err();
+    assert!(
+        matches!(err, gtd_matcher::MatchError::VoxelSizeMismatch { mask_voxel_size, grid_voxel_size }
+            if mask_voxel_size == 0.005 && grid_voxel_size == 0.01),
+        "{err}"
+    );
+    let err = gtd_matcher::match_pivots(&grid, &mask, &MatchParams::default(), &[]).unwrap_err();
+    assert!(err.to_string().contains("0.005 m voxels"), "{err}");
+    let fine = VoxelGrid::empty(glam::DVec3::ZERO, 0.005, [80, 80, 20], 1 << 20).unwrap();
+    assert!(gtd_matcher::match_grid(&fine, &mask, &MatchParams::default()).is_ok());
+}

@@ -38,6 +38,8 @@ pub struct GripperConfig {
     pub model: MaskModelName,
     /// Cylindrical model only: leave cells outside R_u,o out of SSV and GSV (thesis Sec. 5.1.2).
     pub exclude_outside: bool,
+    /// Void layers above the pivot (H_add, `extra_sheet`, Sec. 3.2.4): part of the mask.
+    pub h_add: usize,
 }
 
 /// Mask model names as written in configs and on the command line.
@@ -71,8 +73,9 @@ pub struct GridConfig {
 pub struct MatchingConfig {
     /// Threshold of solid voxels for the penalty (docs/METHOD.md stage 7).
     pub tsv: i64,
-    /// Void layers above the pivot (H_add, `extra_sheet`).
-    pub h_add: i64,
+    /// Moved to `gripper.h_add` (a mask parameter); given here it is refused with that message.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub h_add: Option<i64>,
     /// G_P at or above which a voxel is graspable (0.8; 0.9 for scenario 3).
     pub graspability_threshold: f64,
     /// Terrain-frame z below which voxels are ground (Tab. 2-1 "zero-plane threshold") \[m\].
@@ -177,6 +180,7 @@ impl Default for GripperConfig {
             params: None,
             model: MaskModelName::Thesis,
             exclude_outside: false,
+            h_add: 1,
         }
     }
 }
@@ -194,7 +198,7 @@ impl Default for MatchingConfig {
     fn default() -> Self {
         Self {
             tsv: 120,
-            h_add: 1,
+            h_add: None,
             graspability_threshold: 0.8,
             ground_threshold: -0.05,
         }
@@ -310,7 +314,7 @@ impl Config {
     /// ```
     /// let c = gtd_pipeline::Config::from_toml("preset = \"scenario1\"\n[matching]\ntsv = 90\n").unwrap();
     /// assert_eq!(c.grid.voxel_size, 0.005); // from the preset
-    /// assert_eq!(c.matching.h_add, 5); // from the preset
+    /// assert_eq!(c.gripper.h_add, 5); // from the preset
     /// assert_eq!(c.matching.tsv, 90); // from the file
     /// ```
     ///
@@ -361,6 +365,14 @@ impl Config {
     /// # Errors
     /// [`PipelineError::Parameter`] naming the first invalid parameter.
     pub fn validate(&self) -> Result<(), PipelineError> {
+        self.validated_gripper().map(|_| ())
+    }
+
+    /// [`Config::validate`], returning the validated gripper geometry (validated once).
+    ///
+    /// # Errors
+    /// [`PipelineError::Parameter`] naming the first invalid parameter.
+    pub fn validated_gripper(&self) -> Result<gtd_mask::GripperParams, PipelineError> {
         let bad = |name: &str, why: String| {
             Err(PipelineError::Parameter {
                 name: name.into(),
@@ -386,10 +398,17 @@ impl Config {
                 ),
             );
         }
-        if self.matching.h_add < 0 || self.matching.h_add > 4096 {
+        if self.matching.h_add.is_some() {
             return bad(
                 "matching.h_add",
-                format!("must be in 0..=4096 layers, got {}", self.matching.h_add),
+                "moved to `gripper.h_add` (the void layers above the pivot belong to the mask)"
+                    .into(),
+            );
+        }
+        if self.gripper.h_add > 4096 {
+            return bad(
+                "gripper.h_add",
+                format!("must be in 0..=4096 layers, got {}", self.gripper.h_add),
             );
         }
         let t = self.matching.graspability_threshold;
@@ -445,8 +464,7 @@ impl Config {
         if up.iter().map(|c| c * c).sum::<f64>() < 1e-24 {
             return bad("orientation.up", "must not be the zero vector".into());
         }
-        self.gripper_params()?;
-        Ok(())
+        self.gripper_params()
     }
 
     /// The gripper geometry this config selects, validated.
@@ -479,7 +497,7 @@ impl Config {
 /// ```
 /// let c = gtd_pipeline::preset("scenario1").unwrap();
 /// assert_eq!(c.grid.voxel_size, 0.005);
-/// assert_eq!(c.matching.h_add, 5);
+/// assert_eq!(c.gripper.h_add, 5);
 /// ```
 pub fn preset(name: &str) -> Result<Config, PipelineError> {
     let mut c = Config::base(name);
@@ -504,7 +522,7 @@ pub fn preset(name: &str) -> Result<Config, PipelineError> {
     c.preprocess.interpolate = interpolate;
     c.matching.ground_threshold = ground;
     c.grid.voxel_size = voxel;
-    c.matching.h_add = h_add;
+    c.gripper.h_add = h_add;
     c.matching.graspability_threshold = threshold;
     if name.ends_with("-realtime") {
         c.curvature.scope = CurvatureScope::Candidates;

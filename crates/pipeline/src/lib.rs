@@ -54,7 +54,7 @@ pub enum PipelineError {
         /// What is wrong with it.
         why: String,
     },
-    /// A stage failed on this input.
+    /// A stage failed on this input (a condition the pipeline itself checks).
     #[error("{stage}: {message}")]
     Stage {
         /// Which stage.
@@ -62,11 +62,47 @@ pub enum PipelineError {
         /// The stage's error.
         message: String,
     },
+    /// A stage crate refused its input: its typed error is kept as the source.
+    #[error("{stage}: {source}")]
+    Failed {
+        /// Which stage.
+        stage: &'static str,
+        /// The stage crate's error.
+        #[source]
+        source: StageError,
+    },
 }
 
-pub(crate) fn stage_error(stage: &'static str) -> impl Fn(&dyn std::fmt::Display) -> PipelineError {
-    move |e| PipelineError::Stage {
+/// The typed error of the stage crate that failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StageError {
+    /// gtd-merge (rig merge, downsampling).
+    #[error(transparent)]
+    Merge(#[from] gtd_merge::MergeError),
+    /// gtd-plane (plane fit, terrain frame).
+    #[error(transparent)]
+    Plane(#[from] gtd_plane::PlaneError),
+    /// gtd-interp (interpolation).
+    #[error(transparent)]
+    Interp(#[from] gtd_interp::InterpError),
+    /// gtd-voxel (occupancy grid).
+    #[error(transparent)]
+    Voxel(#[from] gtd_voxel::VoxelError),
+    /// gtd-matcher (voxel matching).
+    #[error(transparent)]
+    Match(#[from] gtd_matcher::MatchError),
+    /// gtd-convex (curvature, combined points, targets).
+    #[error(transparent)]
+    Convex(#[from] gtd_convex::ConvexError),
+}
+
+/// Wraps a stage crate's error with the stage's name, keeping it typed.
+pub(crate) fn stage_failed<E: Into<StageError>>(
+    stage: &'static str,
+) -> impl Fn(E) -> PipelineError {
+    move |e| PipelineError::Failed {
         stage,
-        message: e.to_string(),
+        source: e.into(),
     }
 }

@@ -11,7 +11,7 @@ use gtd_plane::{FrameDiagnostics, OrientationMode, OrientationPolicy, TerrainFra
 use gtd_voxel::VoxelGrid;
 
 use crate::config::{Config, Criterion, CurvatureScope, MaskModelName, OrientationModeName};
-use crate::{stage_error, PipelineError};
+use crate::{stage_failed, PipelineError};
 
 /// Curvature of a point the `candidates` scope did not evaluate: unclassified, no neighbours.
 pub const NOT_EVALUATED: PointCurvature = PointCurvature {
@@ -122,6 +122,8 @@ impl Detection {
 pub struct Pipeline {
     config: Config,
     mask: GripperMask,
+    /// The validated gripper geometry.
+    gripper: gtd_mask::GripperParams,
 }
 
 struct Clock {
@@ -152,15 +154,14 @@ impl Pipeline {
     /// # Errors
     /// [`PipelineError::Parameter`] for any invalid parameter.
     pub fn new(config: Config) -> Result<Self, PipelineError> {
-        config.validate()?;
-        let params = config.gripper_params()?;
+        let params = config.validated_gripper()?;
         let model = match config.gripper.model {
             MaskModelName::Thesis => MaskModel::Thesis,
             MaskModelName::Cylindrical => MaskModel::Cylindrical {
                 exclude_outside: config.gripper.exclude_outside,
             },
         };
-        let h_add = usize::try_from(config.matching.h_add).unwrap_or(0);
+        let h_add = config.gripper.h_add;
         let mask =
             GripperMask::generate(&params, config.grid.voxel_size, model, h_add).map_err(|e| {
                 let name = match &e {
@@ -175,7 +176,11 @@ impl Pipeline {
                     why: e.to_string(),
                 }
             })?;
-        Ok(Self { config, mask })
+        Ok(Self {
+            config,
+            mask,
+            gripper: params,
+        })
     }
 
     /// A pipeline with a mask given directly (e.g. loaded from a voxel list); its `h_add` is
@@ -184,11 +189,21 @@ impl Pipeline {
     /// # Errors
     /// [`PipelineError::Parameter`] for any invalid parameter.
     pub fn with_mask(config: Config, mask: GripperMask) -> Result<Self, PipelineError> {
-        config.validate()?;
-        let h_add = usize::try_from(config.matching.h_add).unwrap_or(0);
+        let gripper = config.validated_gripper()?;
+        let h_add = config.gripper.h_add;
+        let cs = config.grid.voxel_size;
+        if let Some(made_for) = mask.voxel_size() {
+            if (made_for - cs).abs() > 1e-9 * cs {
+                return Err(PipelineError::Parameter {
+                    name: "grid.voxel_size".into(),
+                    why: format!("{cs} m, but the mask was made for {made_for} m voxels"),
+                });
+            }
+        }
         Ok(Self {
-            mask: mask.with_h_add(h_add),
+            mask: mask.with_h_add(h_add).with_voxel_size(cs),
             config,
+            gripper,
         })
     }
 
@@ -213,7 +228,7 @@ impl Pipeline {
         images: &[gtd_camera::DepthImage],
     ) -> Result<Detection, PipelineError> {
         let start = Instant::now();
-        let cloud = gtd_merge::merge(rig, images).map_err(|e| stage_error("merge")(&e))?;
+        let cloud = gtd_merge::merge(rig, images).map_err(stage_failed("merge"))?;
         let merge_ms = start.elapsed().as_secs_f64() * 1e3;
         let mut detection = self.run(&cloud)?;
         detection.timings.insert(
@@ -254,7 +269,7 @@ impl Pipeline {
         clock.lap("filter");
 
         let points = if c.preprocess.downsample {
-            gtd_merge::voxel_downsample(&finite, cs).map_err(|e| stage_error("downsample")(&e))?
+            gtd_merge::voxel_downsample(&finite, cs).map_err(stage_failed("downsample"))?
         } else {
             finite.into_owned()
         };
@@ -271,7 +286,7 @@ impl Pipeline {
             up: DVec3::from_array(c.orientation.up),
         };
         let (frame, frame_diagnostics) =
-            gtd_plane::terrain_frame(&points, &policy).map_err(|e| stage_error("plane fit")(&e))?;
+            gtd_plane::terrain_frame(&points, &policy).map_err(stage_failed("plane fit"))?;
         let terrain_cloud = frame.to_terrain_all(&points);
         clock.lap("plane");
 
@@ -282,7 +297,7 @@ impl Pipeline {
                 ..gtd_interp::InterpOptions::default()
             };
             let interp = gtd_interp::interpolate(&terrain_cloud, &options)
-                .map_err(|e| stage_error("interpolation")(&e))?;
+                .map_err(stage_failed("interpolation"))?;
             if interp.points.is_empty() {
                 return Err(PipelineError::Stage {
                     stage: "interpolation",
@@ -300,12 +315,12 @@ impl Pipeline {
         clock.lap("interpolate");
 
         let grid = VoxelGrid::from_points(&surface_cloud, cs, c.grid.cell_budget)
-            .map_err(|e| stage_error("voxel grid")(&e))?;
+            .map_err(stage_failed("voxel grid"))?;
         clock.lap("voxelize");
 
         let tsv = u32::try_from(c.matching.tsv).unwrap_or(u32::MAX);
         let scores = gtd_matcher::match_grid(&grid, &self.mask, &MatchParams { tsv })
-            .map_err(|e| stage_error("matching")(&e))?;
+            .map_err(stage_failed("matching"))?;
         clock.lap("matching");
 
         let ground: Vec<bool> = scores
@@ -376,7 +391,7 @@ impl Pipeline {
                 )
             }
         }
-        .map_err(|e| stage_error("curvature")(&e))?;
+        .map_err(stage_failed("curvature"))?;
         d.curvature_evaluated = curvature.iter().filter(|k| k.neighbors > 0).count();
         clock.lap("curvature");
 
@@ -389,21 +404,17 @@ impl Pipeline {
             .collect();
         d.combined =
             gtd_convex::combined_points(&pivots, &gp, &d.ground, &peaks, threshold, distance)
-                .map_err(|e| stage_error("combined criterion")(&e))?;
+                .map_err(stage_failed("combined criterion"))?;
         let candidates: Vec<usize> = match c.curvature.criterion {
             Criterion::Combined => d.combined.clone(),
             Criterion::Graspability => (0..gp.len())
                 .filter(|&i| gp[i] >= threshold && !d.ground[i])
                 .collect(),
         };
-        let palm_m = self
-            .config
-            .gripper_params()
-            .map(|p| p.palm_diameter / 1000.0)
-            .unwrap_or(0.071);
+        let palm_m = self.gripper.palm_diameter / 1000.0;
         let tolerance = c.curvature.cluster_tolerance.unwrap_or(palm_m);
         let clusters = gtd_convex::cluster_targets(&pivots, &gp, &candidates, tolerance)
-            .map_err(|e| stage_error("targets")(&e))?;
+            .map_err(stage_failed("targets"))?;
         d.targets = clusters
             .into_iter()
             .enumerate()

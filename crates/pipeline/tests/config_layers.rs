@@ -54,3 +54,46 @@ proptest! {
         prop_assert_eq!(over, expected);
     }
 }
+
+#[test]
+fn h_add_is_a_mask_parameter_and_the_old_key_says_where_it_went() {
+    let c = Config::from_toml("[gripper]\nh_add = 3\n").unwrap();
+    assert_eq!(c.gripper.h_add, 3);
+    let p = gtd_pipeline::Pipeline::new(c).unwrap();
+    assert_eq!(p.mask().h_add(), 3);
+    assert_eq!(p.mask().voxel_size(), Some(0.01));
+    let err = Config::from_toml("[matching]\nh_add = 3\n").unwrap_err();
+    let m = err.to_string();
+    assert!(
+        m.contains("matching.h_add") && m.contains("gripper.h_add"),
+        "{m}"
+    );
+    // A mask made for another voxel size is refused when the pipeline is built.
+    let params = gtd_mask::GripperParams::preset("scar-e").unwrap();
+    let fine =
+        gtd_mask::GripperMask::generate(&params, 0.005, gtd_mask::MaskModel::Thesis, 1).unwrap();
+    let err = gtd_pipeline::Pipeline::with_mask(Config::default(), fine).unwrap_err();
+    assert!(err.to_string().contains("grid.voxel_size"), "{err}");
+}
+
+#[test]
+fn stage_errors_keep_their_typed_source() {
+    use std::error::Error as _;
+    let p = gtd_pipeline::Pipeline::new(Config::default()).unwrap();
+    // Three collinear points: the plane fit refuses them.
+    let line: Vec<glam::DVec3> = (0..10)
+        .map(|i| glam::DVec3::new(f64::from(i), 0.0, 0.0))
+        .collect();
+    let err = p.run(&line).unwrap_err();
+    let source = err.source().expect("a typed source");
+    assert!(
+        matches!(
+            err,
+            PipelineError::Failed {
+                source: gtd_pipeline::StageError::Plane(_),
+                ..
+            }
+        ),
+        "{err}: {source}"
+    );
+}
