@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use clap::{Args, ValueEnum};
+use clap::Args;
 use glam::DVec3;
 use gtd_pipeline::{Config, Criterion, Detection, MaskModelName, OrientationModeName, Pipeline};
 use gtd_report::{CommitMode, MapData, MapFrame, OutputDir, RunInfo};
@@ -41,7 +41,7 @@ pub struct DetectArgs {
     pub mask_csv: Option<PathBuf>,
     /// Mask model.
     #[arg(long, value_enum)]
-    pub model: Option<ModelArg>,
+    pub model: Option<MaskModelName>,
     /// Voxel size in metres.
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub voxel_size: Option<f64>,
@@ -68,7 +68,7 @@ pub struct DetectArgs {
     pub frame: MapFrame,
     /// Which points feed the targets.
     #[arg(long, value_enum)]
-    pub criterion: Option<CriterionArg>,
+    pub criterion: Option<Criterion>,
     /// Output directory.
     #[arg(
         short = 'o',
@@ -99,24 +99,6 @@ pub struct DetectArgs {
     pub quiet: bool,
 }
 
-/// Mask model on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ModelArg {
-    /// docs/METHOD.md `thesis` model.
-    Thesis,
-    /// Cylindrical model (Sec. 5.1.1).
-    Cylindrical,
-}
-
-/// Target criterion on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum CriterionArg {
-    /// Graspable pivots near a convex peak.
-    Combined,
-    /// Graspable pivots alone.
-    Graspability,
-}
-
 /// Builds the effective config: the preset (`--preset`, or the config file's `preset` key),
 /// then the config file's keys, then the command-line options.
 pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
@@ -136,10 +118,7 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
         c.gripper.params = None;
     }
     if let Some(m) = a.model {
-        c.gripper.model = match m {
-            ModelArg::Thesis => MaskModelName::Thesis,
-            ModelArg::Cylindrical => MaskModelName::Cylindrical,
-        };
+        c.gripper.model = m;
     }
     if let Some(v) = a.voxel_size {
         c.grid.voxel_size = v;
@@ -164,10 +143,7 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
         c.orientation.mode = OrientationModeName::Up;
     }
     if let Some(cr) = a.criterion {
-        c.curvature.criterion = match cr {
-            CriterionArg::Combined => Criterion::Combined,
-            CriterionArg::Graspability => Criterion::Graspability,
-        };
+        c.curvature.criterion = cr;
     }
     c.validate().map_err(|e| CliError::Usage(e.to_string()))?;
     Ok(c)

@@ -42,15 +42,34 @@ pub struct GripperConfig {
     pub h_add: usize,
 }
 
-/// Mask model names as written in configs and on the command line.
+/// Mask model names as written in configs and on the command line (one type for both: clap's
+/// `ValueEnum` with the `clap` feature).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum MaskModelName {
     /// docs/METHOD.md stage 6 `thesis` model (Listing A.5).
     #[default]
     Thesis,
     /// The cylindrical model of thesis Sec. 5.1.1.
     Cylindrical,
+}
+
+impl MaskModelName {
+    /// The name as written in configs: `thesis` or `cylindrical`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MaskModelName::Thesis => "thesis",
+            MaskModelName::Cylindrical => "cylindrical",
+        }
+    }
+    /// The mask model this name selects; `exclude_outside` applies to `cylindrical` only.
+    pub fn model(self, exclude_outside: bool) -> gtd_mask::MaskModel {
+        match self {
+            MaskModelName::Thesis => gtd_mask::MaskModel::Thesis,
+            MaskModelName::Cylindrical => gtd_mask::MaskModel::Cylindrical { exclude_outside },
+        }
+    }
 }
 
 /// Gripper geometry in millimetres and degrees (thesis Tab. 3-2), as written under
@@ -124,6 +143,7 @@ pub enum OrientationModeName {
 /// Which points feed the targets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Criterion {
     /// Graspable pivots near a convex peak (docs/METHOD.md stage 9).
     #[default]

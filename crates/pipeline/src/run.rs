@@ -5,12 +5,12 @@ use std::time::Instant;
 
 use glam::DVec3;
 use gtd_convex::{CurvatureParams, PointCurvature, SurfaceClass};
-use gtd_mask::{GripperMask, MaskModel};
+use gtd_mask::GripperMask;
 use gtd_matcher::{MatchParams, PivotScore};
 use gtd_plane::{FrameDiagnostics, OrientationMode, OrientationPolicy, TerrainFrame};
 use gtd_voxel::VoxelGrid;
 
-use crate::config::{Config, Criterion, CurvatureScope, MaskModelName, OrientationModeName};
+use crate::config::{Config, Criterion, CurvatureScope, OrientationModeName};
 use crate::{stage_failed, PipelineError};
 
 /// Curvature of a point the `candidates` scope did not evaluate: unclassified, no neighbours.
@@ -155,12 +155,7 @@ impl Pipeline {
     /// [`PipelineError::Parameter`] for any invalid parameter.
     pub fn new(config: Config) -> Result<Self, PipelineError> {
         let params = config.validated_gripper()?;
-        let model = match config.gripper.model {
-            MaskModelName::Thesis => MaskModel::Thesis,
-            MaskModelName::Cylindrical => MaskModel::Cylindrical {
-                exclude_outside: config.gripper.exclude_outside,
-            },
-        };
+        let model = config.gripper.model.model(config.gripper.exclude_outside);
         let h_add = config.gripper.h_add;
         let mask =
             GripperMask::generate(&params, config.grid.voxel_size, model, h_add).map_err(|e| {
