@@ -35,14 +35,8 @@ fn s(p: &Path) -> &str {
 /// A bumpy 0.6 m patch, 3600 points at SplitMix-random positions (a regular 1 cm lattice
 /// would put every point on a downsampling cell boundary, where the last bit decides).
 fn patch(offset: DVec3) -> Vec<DVec3> {
-    let mut state = 7u64;
-    let mut next = || {
-        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = gtd_test_support::SplitMix64::new(7);
+    let mut next = || rng.uniform();
     (0..3600)
         .map(|_| {
             let (x, y) = (0.6 * next(), 0.6 * next());
@@ -348,7 +342,7 @@ fn a_run_killed_at_any_point_leaves_the_old_or_the_new_set() {
         args_a[4],
     ]);
     let run = start.elapsed();
-    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut delays = gtd_test_support::SplitMix64::new(0x5EED);
     let (mut killed, mut finished) = (0, 0);
     for trial in 0..24 {
         let extra: &[&str] = if trial % 2 == 0 { &args_b } else { &args_a };
@@ -358,12 +352,8 @@ fn a_run_killed_at_any_point_leaves_the_old_or_the_new_set() {
             .stdout(Stdio::null())
             .stderr(Stdio::null());
         let mut child = cmd.spawn().unwrap();
-        // SplitMix64 for the delay: 0 … 1.2 × the run time.
-        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        let fraction = (z >> 11) as f64 / (1u64 << 53) as f64;
+        // 0 … 1.2 × the run time.
+        let fraction = delays.uniform();
         std::thread::sleep(run.mul_f64(1.2 * fraction));
         if child.try_wait().unwrap().is_none() {
             child.kill().unwrap();

@@ -1,7 +1,6 @@
 //! Convex peaks on the real scans of `../shared/data` (run by `cargo xtask realdata`).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::PathBuf;
 use std::time::Instant;
 
 use glam::{DVec2, DVec3};
@@ -9,16 +8,7 @@ use gtd_convex::{
     cluster_targets, combined_points, compute_curvature, peak_positions, CurvatureParams,
     SurfaceClass,
 };
-
-fn data_file(name: &str) -> PathBuf {
-    let dir = std::env::var_os("GTD_DATA_DIR").map_or_else(
-        || PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data")),
-        PathBuf::from,
-    );
-    let path = dir.join(name);
-    assert!(path.is_file(), "missing real data file {}", path.display());
-    path
-}
+use gtd_test_support::data_file;
 
 /// Minimal PCD reader for this test (x, y, z as 4-byte floats; `binary` or `binary_compressed`).
 /// The project's reader lives in gtd-io; this one keeps the crate's tests independent of it.

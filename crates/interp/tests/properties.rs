@@ -3,22 +3,10 @@
 
 use glam::DVec3;
 use gtd_interp::{eq_3_5_spacing, interpolate, InterpOptions, Interpolation};
+use gtd_test_support::SplitMix64 as TestRng;
 use proptest::prelude::*;
 use std::collections::BTreeSet;
 use std::time::Instant;
-
-/// splitmix64, for reproducible large clouds.
-struct TestRng(u64);
-
-impl TestRng {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1_u64 << 53) as f64
-    }
-}
 
 fn coord(p: (f64, f64)) -> robust::Coord<f64> {
     robust::Coord { x: p.0, y: p.1 }
@@ -117,7 +105,7 @@ fn check_grid(input: &[DVec3], result: &Interpolation) {
 }
 
 fn random_cloud(seed: u64, count: usize, width: f64, height: f64) -> Vec<DVec3> {
-    let mut rng = TestRng(seed);
+    let mut rng = TestRng::new(seed);
     (0..count)
         .map(|_| {
             let x = rng.uniform() * width;
@@ -266,7 +254,7 @@ fn output_does_not_depend_on_the_input_order() {
     for cloud in [random_cloud(8, 5000, 2.0, 1.0), lattice] {
         let forward = interpolate(&cloud, &InterpOptions::default()).unwrap();
         let mut shuffled = cloud.clone();
-        let mut rng = TestRng(9);
+        let mut rng = TestRng::new(9);
         for i in (1..shuffled.len()).rev() {
             let j = (rng.uniform() * (i + 1) as f64) as usize;
             shuffled.swap(i, j.min(i));

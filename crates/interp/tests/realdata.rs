@@ -3,18 +3,8 @@
 
 use gtd_interp::{interpolate, InterpOptions};
 use gtd_plane::{terrain_frame, OrientationPolicy};
-use std::path::PathBuf;
+use gtd_test_support::data_file;
 use std::time::Instant;
-
-fn data_file(name: &str) -> PathBuf {
-    let dir = std::env::var_os("GTD_DATA_DIR").map_or_else(
-        || PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data")),
-        PathBuf::from,
-    );
-    let path = dir.join(name);
-    assert!(path.is_file(), "missing data file {}", path.display());
-    path
-}
 
 fn check(name: &str) {
     let cloud = gtd_io::read_cloud_file(&data_file(name)).expect("readable cloud");

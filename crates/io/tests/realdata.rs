@@ -5,17 +5,8 @@
 //! independent reader written for this purpose in pure Python (its own header parser, struct
 //! unpacking and LZF decompressor, not derived from this crate), rounded to 4 decimals.
 
-use std::path::PathBuf;
-
 use glam::DVec3;
-
-fn data_dir() -> PathBuf {
-    std::env::var_os("GTD_DATA_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
-        })
-}
+use gtd_test_support::data_dir;
 
 /// (file, points, min, max)
 const EXPECTED: [(&str, usize, [f64; 3], [f64; 3]); 8] = [

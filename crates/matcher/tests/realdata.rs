@@ -1,25 +1,13 @@
 //! Matching on the real `artificial_rocks.pcd` scan (needs `../shared/data`).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::PathBuf;
-
 use gtd_mask::{GripperMask, GripperParams, MaskModel};
 use gtd_matcher::{match_grid, MatchParams};
 use gtd_voxel::{VoxelGrid, DEFAULT_CELL_BUDGET};
 
 mod common;
 use common::{assert_same, reference_at};
-
-fn data_file(name: &str) -> PathBuf {
-    let dir = std::env::var_os("GTD_DATA_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
-        });
-    let path = dir.join(name);
-    assert!(path.is_file(), "missing real-data file {}", path.display());
-    path
-}
+use gtd_test_support::data_file;
 
 #[test]
 #[ignore = "needs ../shared/data; run by cargo xtask realdata"]

@@ -9,25 +9,10 @@ use proptest::prelude::*;
 
 mod common;
 use common::{assert_same, reference};
-
-/// Deterministic pseudo-random stream (SplitMix64), so big random inputs cost one seed.
-struct SplitMix(u64);
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// `true` with probability `p`.
-    fn chance(&mut self, p: f64) -> bool {
-        ((self.next() >> 11) as f64 / (1u64 << 53) as f64) < p
-    }
-}
+use gtd_test_support::SplitMix64 as SplitMix;
 
 fn random_grid(dims: [usize; 3], density: f64, seed: u64) -> VoxelGrid {
-    let mut rng = SplitMix(seed);
+    let mut rng = SplitMix::new(seed);
     let mut grid = VoxelGrid::empty(DVec3::ZERO, 0.01, dims, 1 << 30).unwrap();
     for k in 0..dims[2] {
         for j in 0..dims[1] {
@@ -49,7 +34,7 @@ fn random_mask(
     p_counted: f64,
     seed: u64,
 ) -> GripperMask {
-    let mut rng = SplitMix(seed ^ 0xA5A5_A5A5);
+    let mut rng = SplitMix::new(seed ^ 0xA5A5_A5A5);
     let n = side * side * height;
     let solid = (0..n).map(|_| rng.chance(p_solid)).collect();
     let counted = (0..n).map(|_| rng.chance(p_counted)).collect();

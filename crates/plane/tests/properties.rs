@@ -6,36 +6,8 @@ use gtd_plane::{
     fit_plane, terrain_frame, AxisRule, OrientationMode, OrientationPolicy, OrientationRule,
     TerrainFrame,
 };
+use gtd_test_support::SplitMix64 as TestRng;
 use proptest::prelude::*;
-
-/// splitmix64: a tiny seeded generator, enough for reproducible test clouds.
-struct TestRng(u64);
-
-impl TestRng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1_u64 << 53) as f64
-    }
-
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.uniform()
-    }
-
-    /// Standard normal by Box–Muller.
-    fn gaussian(&mut self) -> f64 {
-        let u1 = 1.0 - self.uniform(); // (0, 1], keeps ln finite
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    }
-}
 
 /// Angle between two lines (sign of the directions ignored), precise near 0.
 fn line_angle(a: DVec3, b: DVec3) -> f64 {
@@ -52,7 +24,7 @@ fn tilted_plane_cloud(
     seed: u64,
 ) -> Vec<DVec3> {
     let (u, v) = normal.any_orthonormal_pair();
-    let mut rng = TestRng(seed);
+    let mut rng = TestRng::new(seed);
     (0..count)
         .map(|_| {
             origin
@@ -66,7 +38,7 @@ fn tilted_plane_cloud(
 /// A bumpy, asymmetric terrain patch in its own frame (z up, roughly horizontal), so its
 /// regression plane and frame are well defined.
 fn bumpy_terrain(seed: u64, count: usize) -> Vec<DVec3> {
-    let mut rng = TestRng(seed);
+    let mut rng = TestRng::new(seed);
     (0..count)
         .map(|_| {
             let x = rng.range(-1.2, 0.8);
@@ -217,7 +189,7 @@ fn origin_inside_the_terrain_slab_falls_back_to_up_hint() {
     // Like artificial_rocks.pcd: origin on the ground right under the centroid, tall rocks
     // lift the centroid 15 cm, so |r̂_CT·n_T| ≈ 1 passes the angle test, yet the origin is
     // inside the cloud (ground points around z = 0 on both sides of it).
-    let mut rng = TestRng(21);
+    let mut rng = TestRng::new(21);
     let points: Vec<DVec3> = (0..4000)
         .map(|_| {
             let (x, y) = (rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));

@@ -3,17 +3,7 @@
 
 use glam::DVec3;
 use gtd_plane::{terrain_frame, OrientationPolicy, OrientationRule};
-use std::path::PathBuf;
-
-fn data_file(name: &str) -> PathBuf {
-    let dir = std::env::var_os("GTD_DATA_DIR").map_or_else(
-        || PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data")),
-        PathBuf::from,
-    );
-    let path = dir.join(name);
-    assert!(path.is_file(), "missing data file {}", path.display());
-    path
-}
+use gtd_test_support::data_file;
 
 fn read(name: &str) -> Vec<DVec3> {
     let cloud = gtd_io::read_cloud_file(&data_file(name)).expect("readable cloud");
