@@ -16,8 +16,8 @@ use std::path::PathBuf;
 
 use flate2::read::GzDecoder;
 use flate2::write::GzEncoder;
-use gtd_cli::scenario::{shape_summaries, ShapeSummary};
 use gtd_pipeline::{Detection, Method, Pipeline};
+use gtd_report::shapes::{shape_summaries, ShapeSummary};
 use gtd_scene::Scene;
 use serde_json::{json, Value};
 
@@ -27,7 +27,7 @@ use crate::workspace_root;
 pub const PRESCAN_DENSITY: f64 = 20_000.0;
 /// Seed of the pre-scan sampling.
 pub const PRESCAN_SEED: u64 = 7;
-/// Robot pose of the real-time case: x, y, z [m], roll, pitch, yaw [rad] — between the
+/// Robot pose of the real-time case: x, y, z \[m\], roll, pitch, yaw \[rad\] — between the
 /// hemisphere and capsule rows, 0.3 m above the ground, facing +x.
 pub const REALTIME_POSE: [f64; 6] = [-0.75, -0.5, 0.3, 0.0, 0.0, 0.0];
 

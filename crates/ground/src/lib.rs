@@ -53,11 +53,11 @@ use glam::{DVec2, DVec3};
 /// Parameters of [`GroundSurface::estimate`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GroundParams {
-    /// Cell size of the height grid [m].
+    /// Cell size of the height grid \[m\].
     pub cell: f64,
-    /// Curvature radius R of the rolling paraboloid [m]: bumps curved more tightly are objects.
+    /// Curvature radius R of the rolling paraboloid \[m\]: bumps curved more tightly are objects.
     pub radius: f64,
-    /// Half-width of the paraboloid's square footprint [m]: objects narrower than twice this are
+    /// Half-width of the paraboloid's square footprint \[m\]: objects narrower than twice this are
     /// lifted off the ground.
     pub window: f64,
     /// Quantile of the points' z kept per cell (0 = the minimum).
@@ -263,7 +263,7 @@ impl GroundSurface {
         (self.nx, self.ny)
     }
 
-    /// Cell size [m].
+    /// Cell size \[m\].
     pub fn cell(&self) -> f64 {
         self.cell
     }

@@ -1,4 +1,4 @@
-//! The detector's configuration: every parameter of SPEC.md, serde + TOML, and the thesis presets
+//! The detector's configuration: every parameter of docs/METHOD.md, serde + TOML, and the thesis presets
 //! of Tab. 2-1.
 
 use serde::{Deserialize, Serialize};
@@ -43,11 +43,14 @@ pub struct GripperConfig {
     pub model: MaskModelName,
     /// Cylindrical model only: leave cells outside R_u,o out of SSV and GSV (thesis Sec. 5.1.2).
     pub exclude_outside: bool,
+    /// Void layers above the pivot (H_add, `extra_sheet`, Sec. 3.2.4): part of the mask.
+    pub h_add: usize,
 }
 
 /// The two methods (docs/METHOD.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Method {
     /// The thesis's algorithm with its ambiguities decided, kept bit for bit.
     Thesis,
@@ -68,15 +71,34 @@ impl Method {
     }
 }
 
-/// Mask model names as written in configs and on the command line.
+/// Mask model names as written in configs and on the command line (one type for both: clap's
+/// `ValueEnum` with the `clap` feature).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum MaskModelName {
-    /// SPEC stage 6 `thesis` model (Listing A.5).
+    /// docs/METHOD.md stage 6 `thesis` model (Listing A.5).
     #[default]
     Thesis,
     /// The cylindrical model of thesis Sec. 5.1.1.
     Cylindrical,
+}
+
+impl MaskModelName {
+    /// The name as written in configs: `thesis` or `cylindrical`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MaskModelName::Thesis => "thesis",
+            MaskModelName::Cylindrical => "cylindrical",
+        }
+    }
+    /// The mask model this name selects; `exclude_outside` applies to `cylindrical` only.
+    pub fn model(self, exclude_outside: bool) -> gtd_mask::MaskModel {
+        match self {
+            MaskModelName::Thesis => gtd_mask::MaskModel::Thesis,
+            MaskModelName::Cylindrical => gtd_mask::MaskModel::Cylindrical { exclude_outside },
+        }
+    }
 }
 
 /// Gripper geometry in millimetres and degrees (thesis Tab. 3-2), as written under
@@ -87,7 +109,7 @@ pub type GripperParamsConfig = gtd_mask::GripperParams;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GridConfig {
-    /// Voxel edge length [m] (SPEC stage 5, default 0.01).
+    /// Voxel edge length \[m\] (docs/METHOD.md stage 5, default 0.01).
     pub voxel_size: f64,
     /// Largest grid accepted, in cells; larger grids are refused before allocation.
     pub cell_budget: u64,
@@ -97,13 +119,14 @@ pub struct GridConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MatchingConfig {
-    /// Threshold of solid voxels for the penalty (SPEC stage 7).
+    /// Threshold of solid voxels for the penalty (docs/METHOD.md stage 7).
     pub tsv: i64,
-    /// Void layers above the pivot (H_add, `extra_sheet`).
-    pub h_add: i64,
+    /// Moved to `gripper.h_add` (a mask parameter); given here it is refused with that message.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub h_add: Option<i64>,
     /// G_P at or above which a voxel is graspable (0.8; 0.9 for scenario 3).
     pub graspability_threshold: f64,
-    /// Terrain-frame z below which voxels are ground (Tab. 2-1 "zero-plane threshold") [m].
+    /// Terrain-frame z below which voxels are ground (Tab. 2-1 "zero-plane threshold") \[m\].
     pub ground_threshold: f64,
 }
 
@@ -111,20 +134,20 @@ pub struct MatchingConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PreprocessConfig {
-    /// Voxel-grid centroid downsampling at leaf = voxel size (SPEC stage 2).
+    /// Voxel-grid centroid downsampling at leaf = voxel size (docs/METHOD.md stage 2).
     pub downsample: bool,
-    /// Delaunay interpolation of occluded areas (SPEC stage 4).
+    /// Delaunay interpolation of occluded areas (docs/METHOD.md stage 4).
     pub interpolate: bool,
-    /// Override of the Eq. 3-5 grid spacing [m].
+    /// Override of the Eq. 3-5 grid spacing \[m\].
     pub interp_spacing: Option<f64>,
-    /// Triangles with a longer edge are not used for interpolation [m].
+    /// Triangles with a longer edge are not used for interpolation \[m\].
     pub interp_max_edge: Option<f64>,
-    /// Method `gtd`: no interpolated node farther than this from a measured point [m]; default
+    /// Method `gtd`: no interpolated node farther than this from a measured point \[m\]; default
     /// `gtd_interp::GAP_SPACINGS` (6) times the cloud's point spacing.
     pub interp_max_gap: Option<f64>,
 }
 
-/// How z_T of the terrain frame is oriented (SPEC stage 3).
+/// How z_T of the terrain frame is oriented (docs/METHOD.md stage 3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OrientationConfig {
@@ -143,6 +166,7 @@ pub struct OrientationConfig {
 /// Cloud kinds as written in configs and on the command line (method `gtd`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum CloudKindName {
     /// Decided from the cloud (docs/METHOD.md "Frame").
     #[default]
@@ -157,15 +181,15 @@ pub enum CloudKindName {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GroundConfig {
-    /// A voxel whose centre lies at most this far above the ground surface is ground [m];
+    /// A voxel whose centre lies at most this far above the ground surface is ground \[m\];
     /// default a third of the gripper's closing height H_c (SCAR-E: 0.03 m).
     pub clearance: Option<f64>,
-    /// Cell size of the ground grid [m]; default 4 voxels.
+    /// Cell size of the ground grid \[m\]; default 4 voxels.
     pub cell: Option<f64>,
-    /// Curvature radius of the rolling paraboloid [m]: bumps curved more tightly than this are
+    /// Curvature radius of the rolling paraboloid \[m\]: bumps curved more tightly than this are
     /// objects, gentler undulation is ground.
     pub radius: f64,
-    /// Half-width of the paraboloid's footprint [m]: objects up to twice this wide are lifted off
+    /// Half-width of the paraboloid's footprint \[m\]: objects up to twice this wide are lifted off
     /// the ground surface.
     pub window: f64,
 }
@@ -186,8 +210,9 @@ pub enum OrientationModeName {
 /// Which points feed the targets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Criterion {
-    /// Graspable pivots near a convex peak (SPEC stage 9).
+    /// Graspable pivots near a convex peak (docs/METHOD.md stage 9).
     #[default]
     Combined,
     /// Graspable pivots alone.
@@ -207,22 +232,22 @@ pub enum CurvatureScope {
     Candidates,
 }
 
-/// Convex peaks, combined criterion and targets (SPEC stages 8–9).
+/// Convex peaks, combined criterion and targets (docs/METHOD.md stages 8–9).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CurvatureConfig {
     /// Run the curvature stage and produce targets.
     pub enabled: bool,
-    /// Neighbourhood radius [m]. Default: 0.09 in method `thesis`; in method `gtd` per gripper
+    /// Neighbourhood radius \[m\]. Default: 0.09 in method `thesis`; in method `gtd` per gripper
     /// (SCAR-E 0.09, HubRobo 0.03, LIMBERO 0.06, custom geometry: the finger-joint diameter Ø_FJ).
     pub radius: Option<f64>,
     /// Fewer neighbours than this leaves a point unclassified.
     pub min_neighbors: usize,
     /// Gaussian curvature floor for a peak [1/m²].
     pub k_min: f64,
-    /// Distance from a graspable pivot to a peak [m]; default 1.5 · voxel size.
+    /// Distance from a graspable pivot to a peak \[m\]; default 1.5 · voxel size.
     pub peak_distance: Option<f64>,
-    /// Clustering tolerance [m]; default the palm diameter.
+    /// Clustering tolerance \[m\]; default the palm diameter.
     pub cluster_tolerance: Option<f64>,
     /// Which points feed the targets.
     pub criterion: Criterion,
@@ -232,7 +257,7 @@ pub struct CurvatureConfig {
 
 impl Default for Config {
     fn default() -> Self {
-        preset("scenario4-prescan").unwrap_or_else(|_| Config::base("scenario4-prescan"))
+        preset(DEFAULT_PRESET).unwrap_or_else(|_| Config::base(DEFAULT_PRESET))
     }
 }
 
@@ -243,6 +268,7 @@ impl Default for GripperConfig {
             params: None,
             model: MaskModelName::Thesis,
             exclude_outside: false,
+            h_add: 1,
         }
     }
 }
@@ -260,7 +286,7 @@ impl Default for MatchingConfig {
     fn default() -> Self {
         Self {
             tsv: 120,
-            h_add: 1,
+            h_add: None,
             graspability_threshold: 0.8,
             ground_threshold: -0.05,
         }
@@ -319,6 +345,25 @@ impl Default for CurvatureConfig {
 
 /// The curvature radius of the thesis (Tab. 2-1 note): 0.09 m.
 pub const THESIS_CURVATURE_RADIUS: f64 = 0.09;
+/// The preset a config without `preset` starts from.
+pub const DEFAULT_PRESET: &str = "scenario4-prescan";
+
+/// Lays `over` onto `base`: tables merge key by key, anything else replaces.
+fn merge_toml(base: &mut toml::Value, over: toml::Value) {
+    match (base, over) {
+        (toml::Value::Table(b), toml::Value::Table(o)) => {
+            for (k, v) in o {
+                match b.get_mut(&k) {
+                    Some(slot) => merge_toml(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
+    }
+}
 
 /// The presets of thesis Tab. 2-1, all with the SCAR-E gripper.
 pub const PRESET_NAMES: [&str; 6] = [
@@ -358,7 +403,7 @@ impl Config {
         }
     }
 
-    /// The curvature neighbourhood radius in effect [m] (docs/METHOD.md, "Curvature radius").
+    /// The curvature neighbourhood radius in effect \[m\] (docs/METHOD.md, "Curvature radius").
     pub fn curvature_radius(&self) -> f64 {
         if let Some(r) = self.curvature.radius {
             return r;
@@ -374,7 +419,7 @@ impl Config {
         }
     }
 
-    /// The ground clearance in effect [m]: the configured one, else H_c / 3.
+    /// The ground clearance in effect \[m\]: the configured one, else H_c / 3.
     ///
     /// # Errors
     /// [`PipelineError::Parameter`] when the gripper is invalid.
@@ -385,7 +430,7 @@ impl Config {
         }
     }
 
-    /// The ground grid cell in effect [m]: the configured one, else 4 voxels.
+    /// The ground grid cell in effect \[m\]: the configured one, else 4 voxels.
     pub fn ground_cell(&self) -> f64 {
         self.ground.cell.unwrap_or(4.0 * self.grid.voxel_size)
     }
@@ -395,8 +440,54 @@ impl Config {
     /// # Errors
     /// [`PipelineError::Config`] naming the offending key.
     pub fn from_toml(text: &str) -> Result<Self, PipelineError> {
-        let config: Config = toml::from_str(text)
-            .map_err(|e| PipelineError::Config(e.to_string().trim().to_string()))?;
+        Self::from_toml_with_preset(text, None)
+    }
+
+    /// Parses a TOML config layered over a preset: start from the preset the file's `preset`
+    /// key names (or `preset`, e.g. `--preset` on the command line; both given must agree; the
+    /// default preset without either), then apply the keys the file gives. The result's
+    /// `preset` is that preset's name and every other value is the effective one.
+    ///
+    /// ```
+    /// let c = gtd_pipeline::Config::from_toml("preset = \"scenario1\"\n[matching]\ntsv = 90\n").unwrap();
+    /// assert_eq!(c.grid.voxel_size, 0.005); // from the preset
+    /// assert_eq!(c.gripper.h_add, 5); // from the preset
+    /// assert_eq!(c.matching.tsv, 90); // from the file
+    /// ```
+    ///
+    /// # Errors
+    /// [`PipelineError::Config`] naming the offending key (with its line), or
+    /// [`PipelineError::Parameter`] for an unknown or conflicting preset.
+    pub fn from_toml_with_preset(text: &str, preset: Option<&str>) -> Result<Self, PipelineError> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let config_err =
+            |e: &dyn std::fmt::Display| PipelineError::Config(e.to_string().trim().to_string());
+        // Parsed once as a Config for messages with line numbers (unknown keys, wrong types) ...
+        toml::from_str::<Config>(text).map_err(|e| config_err(&e))?;
+        // ... then the keys given are laid over the preset.
+        let table: toml::Table = toml::from_str(text).map_err(|e| config_err(&e))?;
+        let file_preset = table
+            .get("preset")
+            .and_then(toml::Value::as_str)
+            .map(str::to_string);
+        let name = match (preset, file_preset) {
+            (Some(given), Some(file)) if given != file => {
+                return Err(PipelineError::Parameter {
+                    name: "preset".into(),
+                    why: format!(
+                        "`{given}` was asked for but the config file says preset = \"{file}\""
+                    ),
+                })
+            }
+            (Some(given), _) => given.to_string(),
+            (None, Some(file)) => file,
+            (None, None) => DEFAULT_PRESET.to_string(),
+        };
+        let base = self::preset(&name)?;
+        let mut merged = toml::Value::try_from(&base).map_err(|e| config_err(&e))?;
+        merge_toml(&mut merged, toml::Value::Table(table));
+        let mut config: Config = merged.try_into().map_err(|e| config_err(&e))?;
+        config.preset = name;
         config.validate()?;
         Ok(config)
     }
@@ -411,6 +502,14 @@ impl Config {
     /// # Errors
     /// [`PipelineError::Parameter`] naming the first invalid parameter.
     pub fn validate(&self) -> Result<(), PipelineError> {
+        self.validated_gripper().map(|_| ())
+    }
+
+    /// [`Config::validate`], returning the validated gripper geometry (validated once).
+    ///
+    /// # Errors
+    /// [`PipelineError::Parameter`] naming the first invalid parameter.
+    pub fn validated_gripper(&self) -> Result<gtd_mask::GripperParams, PipelineError> {
         let bad = |name: &str, why: String| {
             Err(PipelineError::Parameter {
                 name: name.into(),
@@ -436,10 +535,17 @@ impl Config {
                 ),
             );
         }
-        if self.matching.h_add < 0 || self.matching.h_add > 4096 {
+        if self.matching.h_add.is_some() {
             return bad(
                 "matching.h_add",
-                format!("must be in 0..=4096 layers, got {}", self.matching.h_add),
+                "moved to `gripper.h_add` (the void layers above the pivot belong to the mask)"
+                    .into(),
+            );
+        }
+        if self.gripper.h_add > 4096 {
+            return bad(
+                "gripper.h_add",
+                format!("must be in 0..=4096 layers, got {}", self.gripper.h_add),
             );
         }
         let t = self.matching.graspability_threshold;
@@ -505,8 +611,7 @@ impl Config {
         if up.iter().map(|c| c * c).sum::<f64>() < 1e-24 {
             return bad("orientation.up", "must not be the zero vector".into());
         }
-        self.gripper_params()?;
-        Ok(())
+        self.gripper_params()
     }
 
     /// The gripper geometry this config selects, validated.
@@ -539,7 +644,7 @@ impl Config {
 /// ```
 /// let c = gtd_pipeline::preset("scenario1").unwrap();
 /// assert_eq!(c.grid.voxel_size, 0.005);
-/// assert_eq!(c.matching.h_add, 5);
+/// assert_eq!(c.gripper.h_add, 5);
 /// ```
 pub fn preset(name: &str) -> Result<Config, PipelineError> {
     let mut c = Config::base(name);
@@ -564,7 +669,7 @@ pub fn preset(name: &str) -> Result<Config, PipelineError> {
     c.preprocess.interpolate = interpolate;
     c.matching.ground_threshold = ground;
     c.grid.voxel_size = voxel;
-    c.matching.h_add = h_add;
+    c.gripper.h_add = h_add;
     c.matching.graspability_threshold = threshold;
     if name.ends_with("-realtime") {
         c.curvature.scope = CurvatureScope::Candidates;

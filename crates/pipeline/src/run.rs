@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use glam::DVec3;
 use gtd_convex::{CurvatureParams, PointCurvature, SurfaceClass};
-use gtd_mask::{GripperMask, MaskModel};
+use gtd_mask::GripperMask;
 use gtd_matcher::{MatchParams, PivotScore};
 use gtd_plane::{
     CloudKind, FrameDiagnostics, GtdFramePolicy, KindChoice, OrientationMode, OrientationPolicy,
@@ -14,9 +14,9 @@ use gtd_plane::{
 use gtd_voxel::VoxelGrid;
 
 use crate::config::{
-    CloudKindName, Config, Criterion, CurvatureScope, MaskModelName, Method, OrientationModeName,
+    CloudKindName, Config, Criterion, CurvatureScope, Method, OrientationModeName,
 };
-use crate::{stage_error, PipelineError};
+use crate::{stage_failed, PipelineError};
 
 /// Curvature of a point the `candidates` scope did not evaluate: unclassified, no neighbours.
 pub const NOT_EVALUATED: PointCurvature = PointCurvature {
@@ -36,7 +36,7 @@ pub struct StageTime {
     pub ms: f64,
 }
 
-/// A graspable target in both frames (SPEC stage 9).
+/// A graspable target in both frames (docs/METHOD.md stage 9).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TargetReport {
     /// 1 = best.
@@ -95,7 +95,7 @@ pub struct Detection {
     pub curvature: Option<Vec<PointCurvature>>,
     /// Points of `surface_cloud` where curvature was evaluated (with at least one neighbour).
     pub curvature_evaluated: usize,
-    /// Pivot indices that passed the combined criterion (SPEC stage 9).
+    /// Pivot indices that passed the combined criterion (docs/METHOD.md stage 9).
     pub combined: Vec<usize>,
     /// Ranked targets, best first.
     pub targets: Vec<TargetReport>,
@@ -146,12 +146,12 @@ fn interpolated_only(
     cell_budget: u64,
 ) -> Result<Vec<bool>, PipelineError> {
     let mut occupied = VoxelGrid::empty(grid.origin(), grid.voxel_size(), grid.dims(), cell_budget)
-        .map_err(|e| stage_error("interpolation flags")(&e))?;
+        .map_err(stage_failed("interpolation flags"))?;
     for &p in measured {
         if let Some([i, j, k]) = grid.index_of(p) {
             occupied
                 .set(i, j, k, true)
-                .map_err(|e| stage_error("interpolation flags")(&e))?;
+                .map_err(stage_failed("interpolation flags"))?;
         }
     }
     Ok(scores
@@ -170,6 +170,8 @@ fn interpolated_only(
 pub struct Pipeline {
     config: Config,
     mask: GripperMask,
+    /// The validated gripper geometry.
+    gripper: gtd_mask::GripperParams,
 }
 
 struct Clock {
@@ -200,23 +202,28 @@ impl Pipeline {
     /// # Errors
     /// [`PipelineError::Parameter`] for any invalid parameter.
     pub fn new(config: Config) -> Result<Self, PipelineError> {
-        config.validate()?;
-        let params = config.gripper_params()?;
-        let model = match config.gripper.model {
-            MaskModelName::Thesis => MaskModel::Thesis,
-            MaskModelName::Cylindrical => MaskModel::Cylindrical {
-                exclude_outside: config.gripper.exclude_outside,
-            },
-        };
-        let h_add = usize::try_from(config.matching.h_add).unwrap_or(0);
+        let params = config.validated_gripper()?;
+        let model = config.gripper.model.model(config.gripper.exclude_outside);
+        let h_add = config.gripper.h_add;
         let mask =
             GripperMask::generate(&params, config.grid.voxel_size, model, h_add).map_err(|e| {
+                let name = match &e {
+                    gtd_mask::MaskError::VoxelSize(_) => "grid.voxel_size".to_string(),
+                    gtd_mask::MaskError::InvalidParameter { parameter, .. } => {
+                        format!("gripper.params.{parameter}")
+                    }
+                    _ => "gripper".to_string(),
+                };
                 PipelineError::Parameter {
-                    name: "gripper".into(),
+                    name,
                     why: e.to_string(),
                 }
             })?;
-        Ok(Self { config, mask })
+        Ok(Self {
+            config,
+            mask,
+            gripper: params,
+        })
     }
 
     /// A pipeline with a mask given directly (e.g. loaded from a voxel list); its `h_add` is
@@ -225,11 +232,21 @@ impl Pipeline {
     /// # Errors
     /// [`PipelineError::Parameter`] for any invalid parameter.
     pub fn with_mask(config: Config, mask: GripperMask) -> Result<Self, PipelineError> {
-        config.validate()?;
-        let h_add = usize::try_from(config.matching.h_add).unwrap_or(0);
+        let gripper = config.validated_gripper()?;
+        let h_add = config.gripper.h_add;
+        let cs = config.grid.voxel_size;
+        if let Some(made_for) = mask.voxel_size() {
+            if (made_for - cs).abs() > 1e-9 * cs {
+                return Err(PipelineError::Parameter {
+                    name: "grid.voxel_size".into(),
+                    why: format!("{cs} m, but the mask was made for {made_for} m voxels"),
+                });
+            }
+        }
         Ok(Self {
-            mask: mask.with_h_add(h_add),
+            mask: mask.with_h_add(h_add).with_voxel_size(cs),
             config,
+            gripper,
         })
     }
 
@@ -244,7 +261,7 @@ impl Pipeline {
     }
 
     /// Runs the real-time case: merges the rig's depth images into one robot-frame cloud
-    /// (SPEC stages 1–2), then the stages of [`Pipeline::run`]; in method `gtd` the terrain
+    /// (docs/METHOD.md stages 1–2), then the stages of [`Pipeline::run`]; in method `gtd` the terrain
     /// frame uses the robot's up (+z, REP-103) and x axis. The merge time is reported as stage
     /// `merge`.
     ///
@@ -256,7 +273,7 @@ impl Pipeline {
         images: &[gtd_camera::DepthImage],
     ) -> Result<Detection, PipelineError> {
         let start = Instant::now();
-        let cloud = gtd_merge::merge(rig, images).map_err(|e| stage_error("merge")(&e))?;
+        let cloud = gtd_merge::merge(rig, images).map_err(stage_failed("merge"))?;
         let merge_ms = start.elapsed().as_secs_f64() * 1e3;
         let mut detection = self.run_cloud(&cloud, Source::Rig)?;
         detection.timings.insert(
@@ -320,7 +337,17 @@ impl Pipeline {
                 ..gtd_interp::InterpOptions::default()
             };
             let interp = gtd_interp::interpolate(&terrain_cloud, &options)
-                .map_err(|e| stage_error("interpolation")(&e))?;
+                .map_err(stage_failed("interpolation"))?;
+            if interp.points.is_empty() {
+                return Err(PipelineError::Stage {
+                    stage: "interpolation",
+                    message: format!(
+                        "no point left: no triangle is shorter than preprocess.interp_max_edge = {} m; \
+                         raise it or leave it unset",
+                        c.preprocess.interp_max_edge.unwrap_or(f64::INFINITY)
+                    ),
+                });
+            }
             (interp.points, Some(interp.spacing))
         } else {
             (terrain_cloud.clone(), None)
@@ -328,12 +355,12 @@ impl Pipeline {
         clock.lap("interpolate");
 
         let grid = VoxelGrid::from_points(&surface_cloud, cs, c.grid.cell_budget)
-            .map_err(|e| stage_error("voxel grid")(&e))?;
+            .map_err(stage_failed("voxel grid"))?;
         clock.lap("voxelize");
 
         let tsv = u32::try_from(c.matching.tsv).unwrap_or(u32::MAX);
         let scores = gtd_matcher::match_grid(&grid, &self.mask, &MatchParams { tsv })
-            .map_err(|e| stage_error("matching")(&e))?;
+            .map_err(stage_failed("matching"))?;
         clock.lap("matching");
 
         let (ground, ground_surface) = match c.method {
@@ -354,7 +381,7 @@ impl Pipeline {
                         ..gtd_ground::GroundParams::default()
                     },
                 )
-                .map_err(|e| stage_error("ground")(&e))?;
+                .map_err(stage_failed("ground"))?;
                 let clearance = c.ground_clearance()?;
                 let flags = scores
                     .iter()
@@ -410,7 +437,7 @@ impl Pipeline {
         let c = &self.config;
         let points = if c.preprocess.downsample {
             gtd_merge::voxel_downsample(&finite, c.grid.voxel_size)
-                .map_err(|e| stage_error("downsample")(&e))?
+                .map_err(stage_failed("downsample"))?
         } else {
             finite.into_owned()
         };
@@ -425,7 +452,7 @@ impl Pipeline {
             up: DVec3::from_array(c.orientation.up),
         };
         let (frame, diagnostics) =
-            gtd_plane::terrain_frame(&points, &policy).map_err(|e| stage_error("plane fit")(&e))?;
+            gtd_plane::terrain_frame(&points, &policy).map_err(stage_failed("plane fit"))?;
         let terrain = frame.to_terrain_all(&points);
         clock.lap("plane");
         Ok((frame, diagnostics, terrain))
@@ -464,23 +491,23 @@ impl Pipeline {
         };
         let downsample = |points: &[DVec3]| {
             if c.preprocess.downsample {
-                gtd_merge::voxel_downsample(points, cs).map_err(|e| stage_error("downsample")(&e))
+                gtd_merge::voxel_downsample(points, cs).map_err(stage_failed("downsample"))
             } else {
                 Ok(points.to_vec())
             }
         };
-        let plane_error = |e: gtd_plane::PlaneError| stage_error("plane fit")(&e);
+        let plane_error = stage_failed::<gtd_plane::PlaneError>("plane fit");
         let (frame, mut diagnostics, terrain) = if source == Source::Rig {
             let points = downsample(&finite)?;
             clock.lap("downsample");
             let (frame, diagnostics) =
-                gtd_plane::terrain_frame_gtd(&points, &policy).map_err(plane_error)?;
+                gtd_plane::terrain_frame_gtd(&points, &policy).map_err(&plane_error)?;
             let terrain = frame.to_terrain_all(&points);
             clock.lap("plane");
             (frame, diagnostics, terrain)
         } else {
             let (frame, diagnostics) =
-                gtd_plane::terrain_frame_gtd(&finite, &policy).map_err(plane_error)?;
+                gtd_plane::terrain_frame_gtd(&finite, &policy).map_err(&plane_error)?;
             let terrain = frame.to_terrain_all(&finite);
             drop(finite);
             clock.lap("plane");
@@ -488,7 +515,7 @@ impl Pipeline {
             clock.lap("downsample");
             (frame, diagnostics, terrain)
         };
-        let envelope = gtd_plane::lower_envelope_plane(&terrain, DVec3::Z).map_err(plane_error)?;
+        let envelope = gtd_plane::lower_envelope_plane(&terrain, DVec3::Z).map_err(&plane_error)?;
         // Turn the frame onto the envelope's normal; the points are turned in terrain
         // coordinates (not through the input frame: survey offsets would round them).
         let local = gtd_plane::tilt_rotation(envelope.plane.normal);
@@ -547,7 +574,7 @@ impl Pipeline {
                 )
             }
         }
-        .map_err(|e| stage_error("curvature")(&e))?;
+        .map_err(stage_failed("curvature"))?;
         d.curvature_evaluated = curvature.iter().filter(|k| k.neighbors > 0).count();
         clock.lap("curvature");
 
@@ -560,21 +587,17 @@ impl Pipeline {
             .collect();
         d.combined =
             gtd_convex::combined_points(&pivots, &gp, &excluded, &peaks, threshold, distance)
-                .map_err(|e| stage_error("combined criterion")(&e))?;
+                .map_err(stage_failed("combined criterion"))?;
         let candidates: Vec<usize> = match c.curvature.criterion {
             Criterion::Combined => d.combined.clone(),
             Criterion::Graspability => (0..gp.len())
                 .filter(|&i| gp[i] >= threshold && !excluded[i])
                 .collect(),
         };
-        let palm_m = self
-            .config
-            .gripper_params()
-            .map(|p| p.palm_diameter / 1000.0)
-            .unwrap_or(0.071);
+        let palm_m = self.gripper.palm_diameter / 1000.0;
         let tolerance = c.curvature.cluster_tolerance.unwrap_or(palm_m);
         let clusters = gtd_convex::cluster_targets(&pivots, &gp, &candidates, tolerance)
-            .map_err(|e| stage_error("targets")(&e))?;
+            .map_err(stage_failed("targets"))?;
         d.targets = clusters
             .into_iter()
             .enumerate()
