@@ -1,0 +1,119 @@
+//! A uniform 3-D grid for fixed-radius neighbour queries: points sorted by cell, a map from cell
+//! to its run. Queries visit the cells in a fixed order and the points of a cell in input order,
+//! so every sum over a neighbourhood is computed in the same order on every run.
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+
+use crate::GraspError;
+
+/// Largest |coordinate / cell| the grid accepts (keeps cell keys far inside `i64`).
+const MAX_CELL_INDEX: f64 = 1e15;
+
+#[derive(Debug, Clone)]
+pub(crate) struct NeighbourGrid {
+    cell: f64,
+    /// Points sorted by cell key.
+    sorted: Vec<DVec3>,
+    /// Cell key → range in `sorted`.
+    runs: HashMap<[i64; 3], (usize, usize)>,
+}
+
+fn key(p: DVec3, cell: f64) -> Option<[i64; 3]> {
+    let k = (p / cell).floor();
+    if k.is_finite() && k.abs().max_element() <= MAX_CELL_INDEX {
+        // In range by the check above: the casts are exact.
+        Some([k.x as i64, k.y as i64, k.z as i64])
+    } else {
+        None
+    }
+}
+
+impl NeighbourGrid {
+    /// Builds the grid with cell edge `radius` (queries look at the 27 cells around a point).
+    pub(crate) fn new(points: &[DVec3], radius: f64) -> Result<Self, GraspError> {
+        let mut keyed = Vec::with_capacity(points.len());
+        for (i, p) in points.iter().enumerate() {
+            let k = key(*p, radius).ok_or_else(|| GraspError::Points {
+                index: i,
+                reason: format!("coordinate {p} is not finite or too large"),
+            })?;
+            keyed.push((k, i));
+        }
+        keyed.sort_unstable();
+        let mut sorted = Vec::with_capacity(points.len());
+        let mut runs = HashMap::new();
+        let mut start = 0;
+        for (n, (k, i)) in keyed.iter().enumerate() {
+            if let Some(p) = points.get(*i) {
+                sorted.push(*p);
+            }
+            let next = keyed.get(n + 1).map(|(k2, _)| k2);
+            if next != Some(k) {
+                runs.insert(*k, (start, n + 1));
+                start = n + 1;
+            }
+        }
+        Ok(Self {
+            cell: radius,
+            sorted,
+            runs,
+        })
+    }
+
+    /// Calls `f` on every point within `radius` (≤ the cell edge) of `centre`, inclusive, in a
+    /// deterministic order. A centre outside the grid's key range visits nothing.
+    pub(crate) fn for_each_within(&self, centre: DVec3, radius: f64, mut f: impl FnMut(DVec3)) {
+        let Some(k) = key(centre, self.cell) else {
+            return;
+        };
+        let r2 = radius * radius;
+        for dz in -1..=1 {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let cell = [k[0] + dx, k[1] + dy, k[2] + dz];
+                    let Some(&(a, b)) = self.runs.get(&cell) else {
+                        continue;
+                    };
+                    for p in self.sorted.get(a..b).unwrap_or(&[]) {
+                        if (*p - centre).length_squared() <= r2 {
+                            f(*p);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_exactly_the_points_within_the_radius() {
+        let points: Vec<DVec3> = (0..1000)
+            .map(|i| {
+                let f = i as f64;
+                DVec3::new((f * 0.37).sin(), (f * 0.11).cos(), (f * 0.07).sin() * 0.5)
+            })
+            .collect();
+        let grid = NeighbourGrid::new(&points, 0.3).unwrap();
+        for c in [DVec3::ZERO, DVec3::new(0.5, -0.2, 0.1), DVec3::splat(3.0)] {
+            let mut found = Vec::new();
+            grid.for_each_within(c, 0.3, |p| found.push(p));
+            let expected = points
+                .iter()
+                .filter(|p| (**p - c).length_squared() <= 0.09)
+                .count();
+            assert_eq!(found.len(), expected);
+        }
+    }
+
+    #[test]
+    fn refuses_non_finite_points() {
+        let err = NeighbourGrid::new(&[DVec3::ZERO, DVec3::NAN], 0.1).unwrap_err();
+        assert!(err.to_string().contains("point 1"), "{err}");
+    }
+}

@@ -1,0 +1,122 @@
+//! Surface-based graspability for method `gtd` (SPEC.md "Two methods", items 4–6): per pivot,
+//! whether the gripper, as [`gtd_mask::GripperParams`] describes it, can close around the
+//! terrain there — scored from the measured points (sub-voxel heights), in a local surface frame,
+//! with the gripper's own dimensions — and the grasp pose a planner needs.
+//!
+//! The thesis's voxel matching (Sec. 2.5.6, 3.2.5; crate `gtd-matcher`) counts occupied voxels
+//! inside and outside a gripper mask. Where a plane crosses voxel layers this produces contour
+//! bands, and it has no notion of the gripper's size, so pebbles, broad mounds and planar slopes
+//! score as highly as real holds. This crate replaces it in method `gtd`; the thesis's own
+//! future work (Sec. 6.2) asks for scoring in a frame that follows the local surface.
+//!
+//! # The model (docs/METHOD-gtd-scoring.md has the derivation)
+//! For a pivot p:
+//! 1. **Local frame.** PCA of the points within the finger reach L_GM/2 = Ø_FJ/2 + L_F + L_S
+//!    gives the gripper-scale normal n (oriented to the sky, `up`), the approach axis. The axis passes through p's
+//!    projection onto that plane; tangents t1 (the x axis projected), t2 = n × t1.
+//! 2. **Height profile.** Every point within R_os of the axis gets a height h along n and a
+//!    polar position (r, φ); per sector (12 × 30°) and ring (R_os / 32) the highest h is kept
+//!    (the upper envelope, what a spine touches first). The palm height h0 is the highest point
+//!    within Ø_P/4 of the axis; depths δ = h0 − h.
+//! 3. **Terms**, each a smoothstep of a margin:
+//!    * *free*: nothing within R_os rises above the palm by more than D_os (the open spines'
+//!      depth) — 1 − smoothstep(D_os, 2·D_os, clearance);
+//!    * *wrap* (per sector): the surface drops by the spine length L_S within R_os —
+//!      smoothstep(L_S/2, L_S, drop). For a sphere of radius R this is
+//!      R ≤ R_max = (R_os² + L_S²)/(2·L_S) (SCAR-E 0.246 m): broad mounds and planes fail;
+//!    * *contact* (per sector): walking the spine-tip path from open (R_os, D_os) to closed
+//!      (R_B, H_c) inwards, the first ring where the surface is at or above the path is the
+//!      contact; there the surface must slope by at least 15° (ramp 10°–20°), or the spine
+//!      slides (the floor beside a pebble, a plane). No contact at all: the fingers close in the
+//!      air. A dome on flat ground is met before the ground for
+//!      R ≥ R_min = (R_os + k·D_os)/(1 + k), k = (R_os − R_B)/(H_c − D_os) (SCAR-E 0.071 m).
+//! 4. **G_P** = free · min over sectors (wrap · contact) ∈ [0, 1]: the gripper must close all
+//!    around. Sectors with fewer than half their rings measured (the edge of the data) score 0.
+//!
+//! A plane scores 0 at any tilt and any sub-voxel position (no drop); nothing depends on voxel
+//! layers. The [`GraspPose`] is the local frame: approach = n (out of the surface into free
+//! space), x = t1, y = n × t1 (right-handed), at the palm contact point; [`GraspFit`] carries the
+//! figures.
+//!
+//! ```rust
+//! use glam::DVec3;
+//! use gtd_grasp::{GraspParams, GraspScorer};
+//! use gtd_mask::GripperParams;
+//!
+//! // A hemisphere of radius 0.15 m on flat ground, a 5 mm height field.
+//! let mut points = Vec::new();
+//! for i in -80..=80 {
+//!     for j in -80..=80 {
+//!         let (x, y) = (i as f64 * 0.005, j as f64 * 0.005);
+//!         points.push(DVec3::new(x, y, (0.0225 - x * x - y * y).max(0.0).sqrt()));
+//!     }
+//! }
+//! let params = GraspParams::from_gripper(&GripperParams::scar_e(), 0.005)?;
+//! let scorer = GraspScorer::new(&points, params)?;
+//! let top = scorer.score(DVec3::new(0.0, 0.0, 0.15));
+//! assert!(top.graspability > 0.8);
+//! let pose = top.pose.unwrap();
+//! assert!(pose.approach.z > 0.99);
+//! // The flat ground beside it is not graspable.
+//! assert!(scorer.score(DVec3::new(0.3, 0.3, 0.0)).graspability < 0.3);
+//! # Ok::<(), gtd_grasp::GraspError>(())
+//! ```
+//!
+//! # Speed and determinism
+//! One radius query per pivot through a uniform grid (O(points near the pivot)), rayon across
+//! pivots ([`GraspScorer::score_all`]); every neighbourhood is visited in a fixed order, so the
+//! scores are bit-identical for any thread count.
+#![forbid(unsafe_code)]
+
+mod eigen;
+mod grid;
+mod params;
+mod score;
+
+pub use params::{
+    GraspParams, CONTACT_SLOPE_RAMP_DEG, DEFAULT_SECTORS, MIN_CONTACT_SLOPE_DEG,
+    RINGS_PER_OPEN_RADIUS,
+};
+pub use score::{smoothstep, GraspFit, GraspPose, GraspScore, GraspScorer, MIN_NORMAL_POINTS};
+
+use glam::DVec3;
+
+/// Errors of the grasp scorer; each names the parameter or input at fault.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GraspError {
+    /// The gripper parameters are invalid (the message of `GripperParams::validate`).
+    #[error("gripper: {0}")]
+    Gripper(String),
+    /// A scoring parameter is out of its domain.
+    #[error("grasp parameter `{name}`: {reason}")]
+    Parameter {
+        /// The [`GraspParams`] field (or argument) at fault.
+        name: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The derived gripper geometry is inconsistent.
+    #[error("gripper geometry: {0}")]
+    Geometry(String),
+    /// A point of the cloud cannot be indexed.
+    #[error("point {index}: {reason}")]
+    Points {
+        /// Index of the point in the input.
+        index: usize,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// Scores `pivots` against the measured `points` (one call: index, then
+/// [`GraspScorer::score_all`]).
+///
+/// # Errors
+/// As [`GraspScorer::new`].
+pub fn score_pivots(
+    points: &[DVec3],
+    pivots: &[DVec3],
+    params: GraspParams,
+) -> Result<Vec<GraspScore>, GraspError> {
+    Ok(GraspScorer::new(points, params)?.score_all(pivots))
+}

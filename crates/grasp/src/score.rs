@@ -1,0 +1,421 @@
+//! Scoring one pivot: local surface frame, sector height profile, the three fit terms.
+
+use std::f64::consts::PI;
+
+use glam::{DMat3, DVec3};
+use rayon::prelude::*;
+
+use crate::eigen::smallest_eigenvector;
+use crate::grid::NeighbourGrid;
+use crate::{GraspError, GraspParams};
+
+/// Fewest points within the normal radius for a local normal.
+pub const MIN_NORMAL_POINTS: usize = 5;
+
+/// Where and how the gripper would grasp: a right-handed orthonormal frame whose z axis is the
+/// approach direction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraspPose {
+    /// Where the palm touches the surface: on the approach axis through the pivot, at the
+    /// highest measured surface within half a palm radius of the axis.
+    pub position: DVec3,
+    /// Unit vector out of the surface into free space (the gripper-scale surface normal, on the
+    /// sky's side): the gripper moves along −`approach` to close.
+    pub approach: DVec3,
+    /// First tangent axis (the frame's x; the reference axis projected into the tangent plane).
+    pub x_axis: DVec3,
+    /// Second tangent axis, `approach × x_axis` (the frame's y).
+    pub y_axis: DVec3,
+}
+
+impl GraspPose {
+    /// The frame as a rotation matrix with columns (x, y, approach): local → input coordinates.
+    pub fn rotation(&self) -> DMat3 {
+        DMat3::from_cols(self.x_axis, self.y_axis, self.approach)
+    }
+
+    /// The pose moved by a rigid motion `p ↦ rotation·p + translation`.
+    pub fn transformed(&self, rotation: DMat3, translation: DVec3) -> Self {
+        Self {
+            position: rotation * self.position + translation,
+            approach: rotation * self.approach,
+            x_axis: rotation * self.x_axis,
+            y_axis: rotation * self.y_axis,
+        }
+    }
+}
+
+/// The figures a score was computed from (lengths in metres, in the local frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraspFit {
+    /// Free-volume term in [0, 1]: 1 when nothing rises above the palm within R_os.
+    pub free: f64,
+    /// Wrap term in [0, 1], the smallest over the sectors.
+    pub wrap: f64,
+    /// Contact term in [0, 1], the smallest over the sectors.
+    pub contact: f64,
+    /// Height of the highest measured surface above the palm within R_os (≤ 0: free).
+    pub clearance: f64,
+    /// Over the sectors, the smallest of each sector's deepest drop below the palm within R_os.
+    pub min_drop: f64,
+    /// Over the sectors, the smallest contact slope of the closing spine path (degrees;
+    /// 0 where a sector's spines meet nothing).
+    pub min_contact_slope_deg: f64,
+    /// Mean depth below the palm at which the closing spines meet the surface.
+    pub mean_contact_depth: f64,
+    /// Sectors with enough measured rings to be judged.
+    pub sectors_seen: usize,
+    /// Points in the pivot's neighbourhood (within [`GraspParams::query_radius`]).
+    pub neighbours: usize,
+    /// RMS distance of the normal's points from their plane (the normal fit's residual).
+    pub plane_rms: f64,
+}
+
+impl GraspFit {
+    const NONE: GraspFit = GraspFit {
+        free: 0.0,
+        wrap: 0.0,
+        contact: 0.0,
+        clearance: 0.0,
+        min_drop: 0.0,
+        min_contact_slope_deg: 0.0,
+        mean_contact_depth: 0.0,
+        sectors_seen: 0,
+        neighbours: 0,
+        plane_rms: 0.0,
+    };
+}
+
+/// The score of one pivot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraspScore {
+    /// G_P in [0, 1]: free · min over sectors of (wrap · contact).
+    pub graspability: f64,
+    /// The grasp pose; `None` when the pivot has too few points for a normal.
+    pub pose: Option<GraspPose>,
+    /// The fit figures.
+    pub fit: GraspFit,
+}
+
+impl GraspScore {
+    const NONE: GraspScore = GraspScore {
+        graspability: 0.0,
+        pose: None,
+        fit: GraspFit::NONE,
+    };
+}
+
+/// Hermite smoothstep: 0 at or below `e0`, 1 at or above `e1`, C¹ in between.
+pub fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
+    if x.is_nan() {
+        return 0.0;
+    }
+    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+/// Scores pivots against a fixed cloud of measured points.
+#[derive(Debug, Clone)]
+pub struct GraspScorer {
+    params: GraspParams,
+    up: DVec3,
+    grid: NeighbourGrid,
+}
+
+impl GraspScorer {
+    /// Indexes `points` (measured surface points, terrain frame) for scoring with `params`.
+    ///
+    /// # Errors
+    /// [`GraspError::Parameter`]/[`GraspError::Geometry`] from [`GraspParams::validate`];
+    /// [`GraspError::Points`] for a non-finite or absurdly large point.
+    pub fn new(points: &[DVec3], params: GraspParams) -> Result<Self, GraspError> {
+        params.validate()?;
+        let grid = NeighbourGrid::new(points, params.query_radius())?;
+        Ok(Self {
+            params,
+            up: params.up.normalize(),
+            grid,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &GraspParams {
+        &self.params
+    }
+
+    /// Scores every pivot, in parallel; the result is in pivot order and does not depend on the
+    /// number of threads.
+    pub fn score_all(&self, pivots: &[DVec3]) -> Vec<GraspScore> {
+        pivots.par_iter().map(|p| self.score(*p)).collect()
+    }
+
+    /// Scores one pivot (a position on or within a voxel of the measured surface).
+    pub fn score(&self, pivot: DVec3) -> GraspScore {
+        let p = &self.params;
+        if !pivot.is_finite() {
+            return GraspScore::NONE;
+        }
+        // 1. Gripper-scale normal by PCA (coordinates relative to the pivot for precision).
+        let mut n_pts = 0usize;
+        let mut sum = DVec3::ZERO;
+        let mut outer = [[0.0f64; 3]; 3];
+        self.grid.for_each_within(pivot, p.normal_radius, |q| {
+            let d = q - pivot;
+            n_pts += 1;
+            sum += d;
+            let a = d.to_array();
+            for (i, row) in outer.iter_mut().enumerate() {
+                for (j, cell) in row.iter_mut().enumerate() {
+                    *cell += a[i] * a[j];
+                }
+            }
+        });
+        if n_pts < MIN_NORMAL_POINTS {
+            return GraspScore::NONE;
+        }
+        let inv = 1.0 / n_pts as f64;
+        let mean = sum * inv;
+        let m = mean.to_array();
+        let mut cov = [[0.0f64; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                cov[i][j] = outer[i][j] * inv - m[i] * m[j];
+            }
+        }
+        let (mut normal, eig) = smallest_eigenvector(cov);
+        if normal == DVec3::ZERO {
+            return GraspScore::NONE;
+        }
+        if normal.dot(self.up) < 0.0 {
+            normal = -normal;
+        }
+        let centroid = pivot + mean;
+        let origin = pivot - (pivot - centroid).dot(normal) * normal;
+        let reference = if (DVec3::X - DVec3::X.dot(normal) * normal).length() > 0.1 {
+            DVec3::X
+        } else {
+            DVec3::Y
+        };
+        let t1 = (reference - reference.dot(normal) * normal).normalize();
+        let t2 = normal.cross(t1);
+
+        // 2. Sector × ring upper envelope of the height above the local plane.
+        let rings = p.rings();
+        let sectors = p.sectors;
+        let mut top = vec![f64::NEG_INFINITY; sectors * rings];
+        let mut core = f64::NEG_INFINITY;
+        let mut neighbours = 0usize;
+        let core_radius = p.palm_radius / 2.0;
+        let sector_scale = sectors as f64 / (2.0 * PI);
+        self.grid.for_each_within(origin, p.query_radius(), |q| {
+            neighbours += 1;
+            let v = q - origin;
+            let (h, x, y) = (v.dot(normal), v.dot(t1), v.dot(t2));
+            let r = x.hypot(y);
+            if r > p.open_radius {
+                return;
+            }
+            if r <= core_radius {
+                core = core.max(h);
+            }
+            let ring = ((r / p.ring_width) as usize).min(rings - 1);
+            let sector = (((y.atan2(x) + PI) * sector_scale) as usize).min(sectors - 1);
+            if let Some(cell) = top.get_mut(sector * rings + ring) {
+                *cell = cell.max(h);
+            }
+        });
+        let h0 = if core.is_finite() { core } else { 0.0 };
+        let clearance = top
+            .iter()
+            .filter(|t| t.is_finite())
+            .fold(f64::NEG_INFINITY, |a, t| a.max(*t - h0));
+        let clearance = if clearance.is_finite() {
+            clearance
+        } else {
+            0.0
+        };
+        let free = 1.0 - smoothstep(p.free_tolerance, 2.0 * p.free_tolerance, clearance);
+
+        // 3. Per sector: wrap (drop within R_os) and contact (slope where the spines meet it).
+        let first_outer = ((p.palm_radius / p.ring_width).floor() as usize).min(rings - 1);
+        let window = ((core_radius / p.ring_width).round() as usize).max(1);
+        let mut worst = 1.0f64;
+        let (mut wrap_min, mut contact_min) = (1.0f64, 1.0f64);
+        let (mut drop_min, mut slope_min) = (f64::INFINITY, f64::INFINITY);
+        let (mut depth_sum, mut depth_n) = (0.0, 0usize);
+        let mut seen = 0usize;
+        let mut depth = vec![0.0f64; rings];
+        for sector in 0..sectors {
+            let row = top.get(sector * rings..(sector + 1) * rings).unwrap_or(&[]);
+            // Rings beyond the last measured one, when the surface had already dropped by the
+            // wrap depth there, are below the neighbourhood (a steep flank leaving the query
+            // ball), not unseen: they count as measured, at least as deep as the ball's edge.
+            let last = row.iter().rposition(|t| t.is_finite());
+            let fell_away = last.filter(|&j| {
+                j >= first_outer && row.get(j).is_some_and(|t| h0 - t >= p.wrap_depth)
+            });
+            let measured = row
+                .iter()
+                .skip(first_outer)
+                .filter(|t| t.is_finite())
+                .count()
+                + fell_away.map_or(0, |j| rings - 1 - j);
+            if 2 * measured < rings - first_outer {
+                worst = 0.0;
+                wrap_min = 0.0;
+                contact_min = 0.0;
+                drop_min = drop_min.min(0.0);
+                slope_min = slope_min.min(0.0);
+                continue;
+            }
+            seen += 1;
+            fill_profile(row, h0, &mut depth);
+            if let Some(j) = fell_away {
+                let last_depth = depth.get(j).copied().unwrap_or(0.0);
+                let q2 = p.query_radius().powi(2);
+                for (k, slot) in depth.iter_mut().enumerate().skip(j + 1) {
+                    let r = (k as f64 + 0.5) * p.ring_width;
+                    *slot = last_depth.max(h0 + (q2 - r * r).max(0.0).sqrt());
+                }
+            }
+            let drop = row
+                .iter()
+                .skip(first_outer)
+                .filter(|t| t.is_finite())
+                .fold(f64::NEG_INFINITY, |a, t| a.max(h0 - *t));
+            let wrap = smoothstep(p.wrap_depth / 2.0, p.wrap_depth, drop);
+            let (contact, slope) = match contact_ring(p, &depth) {
+                Some(j) => {
+                    let j0 = j.saturating_sub(window);
+                    let run = (j - j0).max(1) as f64 * p.ring_width;
+                    let rise = depth.get(j).copied().unwrap_or(0.0)
+                        - depth.get(j0).copied().unwrap_or(0.0);
+                    let alpha = (rise / run).atan();
+                    depth_sum += depth.get(j).copied().unwrap_or(0.0);
+                    depth_n += 1;
+                    (
+                        smoothstep(
+                            p.min_contact_slope - p.contact_slope_ramp,
+                            p.min_contact_slope + p.contact_slope_ramp,
+                            alpha,
+                        ),
+                        alpha.to_degrees(),
+                    )
+                }
+                None => (0.0, 0.0),
+            };
+            worst = worst.min(wrap * contact);
+            wrap_min = wrap_min.min(wrap);
+            contact_min = contact_min.min(contact);
+            drop_min = drop_min.min(drop);
+            slope_min = slope_min.min(slope);
+        }
+        let graspability = (free * worst).clamp(0.0, 1.0);
+        GraspScore {
+            graspability,
+            pose: Some(GraspPose {
+                position: origin + h0 * normal,
+                approach: normal,
+                x_axis: t1,
+                y_axis: t2,
+            }),
+            fit: GraspFit {
+                free,
+                wrap: wrap_min,
+                contact: contact_min,
+                clearance,
+                min_drop: if drop_min.is_finite() { drop_min } else { 0.0 },
+                min_contact_slope_deg: if slope_min.is_finite() {
+                    slope_min
+                } else {
+                    0.0
+                },
+                mean_contact_depth: if depth_n > 0 {
+                    depth_sum / depth_n as f64
+                } else {
+                    0.0
+                },
+                sectors_seen: seen,
+                neighbours,
+                plane_rms: eig[0].max(0.0).sqrt(),
+            },
+        }
+    }
+}
+
+/// Depth below the palm per ring (positive = below), from a sector's upper envelope `row`
+/// (−∞ = no point): empty rings are interpolated linearly between their measured neighbours;
+/// rings before the first measured one are at the palm (0), rings after the last keep its depth.
+fn fill_profile(row: &[f64], h0: f64, depth: &mut [f64]) {
+    let mut last: Option<(usize, f64)> = None;
+    for (j, slot) in depth.iter_mut().enumerate() {
+        *slot = f64::NAN;
+        if let Some(t) = row.get(j).filter(|t| t.is_finite()) {
+            *slot = h0 - t;
+        }
+    }
+    let n = depth.len();
+    let mut j = 0;
+    while j < n {
+        if depth.get(j).is_some_and(|d| d.is_finite()) {
+            last = depth.get(j).map(|d| (j, *d));
+            j += 1;
+            continue;
+        }
+        // A gap from j to the next measured ring (exclusive).
+        let next = (j..n).find(|&k| depth.get(k).is_some_and(|d| d.is_finite()));
+        let end = next.unwrap_or(n);
+        for k in j..end {
+            let value = match (last, next.and_then(|e| depth.get(e).map(|d| (e, *d)))) {
+                (Some((a, da)), Some((b, db))) => da + (db - da) * (k - a) as f64 / (b - a) as f64,
+                (Some((_, da)), None) => da,
+                (None, _) => 0.0,
+            };
+            if let Some(slot) = depth.get_mut(k) {
+                *slot = value;
+            }
+        }
+        j = end;
+    }
+}
+
+/// The outermost ring (from R_os inwards to R_B) where the surface is at or above the closing
+/// spine path: the first contact of the closing spines. `None`: they close without contact.
+fn contact_ring(p: &GraspParams, depth: &[f64]) -> Option<usize> {
+    (0..depth.len()).rev().find(|&j| {
+        let r = (j as f64 + 0.5) * p.ring_width;
+        r >= p.closed_radius && depth.get(j).is_some_and(|d| *d <= p.path_depth(r))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smoothstep_is_monotone_and_clamped() {
+        assert_eq!(smoothstep(1.0, 2.0, 0.0), 0.0);
+        assert_eq!(smoothstep(1.0, 2.0, 3.0), 1.0);
+        assert_eq!(smoothstep(1.0, 2.0, 1.5), 0.5);
+        assert_eq!(smoothstep(1.0, 2.0, f64::NAN), 0.0);
+    }
+
+    #[test]
+    fn profile_fill_interpolates_gaps() {
+        let ninf = f64::NEG_INFINITY;
+        let row = [ninf, -1.0, ninf, -3.0, ninf];
+        let mut depth = [0.0; 5];
+        fill_profile(&row, 0.0, &mut depth);
+        assert_eq!(depth, [0.0, 1.0, 2.0, 3.0, 3.0]);
+    }
+
+    #[test]
+    fn too_few_points_give_no_pose() {
+        let params = GraspParams::from_gripper(&gtd_mask::GripperParams::scar_e(), 0.0).unwrap();
+        let scorer = GraspScorer::new(&[DVec3::ZERO, DVec3::X], params).unwrap();
+        let s = scorer.score(DVec3::ZERO);
+        assert_eq!(s.graspability, 0.0);
+        assert!(s.pose.is_none());
+        assert!(scorer.score(DVec3::NAN).pose.is_none());
+    }
+}

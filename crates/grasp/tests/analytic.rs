@@ -1,0 +1,176 @@
+//! Analytic surfaces against the required properties (SPEC "Two methods" 4–5, issue 14):
+//! planes at every tilt and sub-voxel phase, domes, pebbles, mounds, cones and shape feet,
+//! for SCAR-E and, at their own scales, HubRobo and LIMBERO.
+
+mod common;
+
+use common::{dome, height_field, median, mound, params, voxel_of, voxel_pivots};
+use glam::DVec3;
+use gtd_grasp::{GraspParams, GraspScorer};
+
+const CS: f64 = 0.01;
+
+fn max_score(scorer: &GraspScorer, pivots: &[DVec3]) -> (f64, DVec3) {
+    scorer
+        .score_all(pivots)
+        .iter()
+        .zip(pivots)
+        .map(|(s, p)| (s.graspability, *p))
+        .fold((0.0, DVec3::ZERO), |a, b| if b.0 > a.0 { b } else { a })
+}
+
+#[test]
+fn planes_score_below_0_3_at_every_tilt_and_phase() {
+    let p = params("scar-e", CS);
+    for tilt_deg in [0.0f64, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0] {
+        let slope = tilt_deg.to_radians().tan();
+        let mut medians = Vec::new();
+        for phase in 0..20 {
+            let offset = phase as f64 / 20.0 * CS;
+            let points = height_field(|x, _| slope * x + offset, 0.3, CS, 0.001, phase);
+            let pivots = voxel_pivots(&points, CS, |c| c.x.abs() <= 0.1 && c.y.abs() <= 0.1);
+            let scorer = GraspScorer::new(&points, p).unwrap();
+            let mut gp: Vec<f64> = scorer
+                .score_all(&pivots)
+                .iter()
+                .map(|s| s.graspability)
+                .collect();
+            let worst = gp.iter().copied().fold(0.0, f64::max);
+            assert!(
+                worst < 0.3,
+                "tilt {tilt_deg}°, phase {phase}: max G_P {worst}"
+            );
+            medians.push(median(&mut gp));
+        }
+        let lo = medians.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = medians.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        assert!(
+            hi < 0.3 && hi - lo <= 0.05,
+            "tilt {tilt_deg}°: medians {medians:?}"
+        );
+    }
+}
+
+#[test]
+fn domes_0_10_to_0_20_are_graspable_at_the_top_but_not_at_the_foot() {
+    let p = params("scar-e", 0.005);
+    for (k, r) in [0.10, 0.15, 0.20].into_iter().enumerate() {
+        let points = height_field(dome(r, 0.0, 0.0), 0.4, 0.005, 0.001, 10 + k as u64);
+        let scorer = GraspScorer::new(&points, p).unwrap();
+        let top = scorer.score(voxel_of(DVec3::new(0.0, 0.0, r), CS));
+        assert!(
+            top.graspability >= 0.8,
+            "dome r {r}: top G_P {} {:?}",
+            top.graspability,
+            top.fit
+        );
+        let foot = voxel_pivots(&points, CS, |c| {
+            let d = c.truncate().length();
+            d > r - 0.03 && d < r + 0.05 && c.z < 0.04
+        });
+        assert!(!foot.is_empty());
+        let (worst, at) = max_score(&scorer, &foot);
+        assert!(worst < 0.5, "dome r {r}: foot G_P {worst} at {at}");
+    }
+}
+
+#[test]
+fn small_dome_and_pebbles_are_not_graspable() {
+    let p = params("scar-e", 0.005);
+    for (k, r) in [0.05, 0.04, 0.03].into_iter().enumerate() {
+        let points = height_field(dome(r, 0.0, 0.0), 0.35, 0.005, 0.001, 20 + k as u64);
+        let scorer = GraspScorer::new(&points, p).unwrap();
+        let pivots = voxel_pivots(&points, CS, |c| c.truncate().length() < 0.15);
+        let (worst, at) = max_score(&scorer, &pivots);
+        assert!(worst < 0.5, "dome r {r}: max G_P {worst} at {at}");
+    }
+}
+
+#[test]
+fn broad_low_mounds_are_not_graspable() {
+    let p = params("scar-e", CS);
+    for (k, (a, h)) in [(0.6, 0.08), (0.8, 0.08), (0.6, 0.05)]
+        .into_iter()
+        .enumerate()
+    {
+        let points = height_field(mound(a, h), 0.9, CS, 0.001, 30 + k as u64);
+        let scorer = GraspScorer::new(&points, p).unwrap();
+        let pivots = voxel_pivots(&points, CS, |c| c.truncate().length() < 0.7);
+        let (worst, at) = max_score(&scorer, &pivots);
+        assert!(worst < 0.3, "mound a {a} h {h}: max G_P {worst} at {at}");
+    }
+}
+
+#[test]
+fn cone_tips_are_graspable() {
+    let p = params("scar-e", 0.005);
+    for (k, h) in [0.2, 0.1625, 0.125].into_iter().enumerate() {
+        let cone = move |x: f64, y: f64| (h * (1.0 - (x * x + y * y).sqrt() / 0.15)).max(0.0);
+        let points = height_field(cone, 0.35, 0.005, 0.001, 40 + k as u64);
+        let scorer = GraspScorer::new(&points, p).unwrap();
+        let near_tip = voxel_pivots(&points, CS, |c| {
+            c.truncate().length() < 0.02 && c.z > h - 0.03
+        });
+        let (best, at) = max_score(&scorer, &near_tip);
+        assert!(
+            best >= 0.8,
+            "cone h {h}: best G_P near the tip {best} at {at}"
+        );
+    }
+}
+
+/// The same derivation at each gripper's own scale: a dome between the derived bounds is
+/// graspable at the top; one at 0.6·R_min, a plane and a cap of 3·R_max curvature are not.
+#[test]
+fn gripper_fit_bounds_hold_for_every_preset() {
+    for (k, name) in ["scar-e", "hubrobo", "limbero"].into_iter().enumerate() {
+        let probe: GraspParams = params(name, 0.0);
+        let spacing = probe.open_radius / 30.0;
+        let p = params(name, spacing);
+        let (r_min, r_max) = (p.min_dome_radius(), p.max_dome_radius());
+        let cs = spacing * 2.0;
+        let half = 3.0 * p.open_radius + r_max;
+        let seed = 50 + 10 * k as u64;
+        let noise = spacing / 8.0;
+
+        let good = (r_min * r_max).sqrt();
+        let points = height_field(dome(good, 0.0, 0.0), half, spacing, noise, seed);
+        let top = GraspScorer::new(&points, p)
+            .unwrap()
+            .score(voxel_of(DVec3::new(0.0, 0.0, good), cs));
+        assert!(
+            top.graspability >= 0.8,
+            "{name}: dome {good:.3} top G_P {} {:?}",
+            top.graspability,
+            top.fit
+        );
+
+        let small = 0.6 * r_min;
+        let points = height_field(dome(small, 0.0, 0.0), half, spacing, noise, seed + 1);
+        let scorer = GraspScorer::new(&points, p).unwrap();
+        let pivots = voxel_pivots(&points, cs, |c| c.truncate().length() < 2.0 * small);
+        let (worst, _) = max_score(&scorer, &pivots);
+        assert!(worst < 0.5, "{name}: dome {small:.3} max G_P {worst}");
+
+        let curvature_radius = 3.0 * r_max;
+        let base = 1.2 * p.open_radius;
+        let cap_h = curvature_radius - (curvature_radius.powi(2) - base.powi(2)).sqrt();
+        let points = height_field(
+            mound(base * 1.5, cap_h * 2.25),
+            half,
+            spacing,
+            noise,
+            seed + 2,
+        );
+        let scorer = GraspScorer::new(&points, p).unwrap();
+        let pivots = voxel_pivots(&points, cs, |c| c.truncate().length() < base);
+        let (worst, _) = max_score(&scorer, &pivots);
+        assert!(worst < 0.3, "{name}: broad cap max G_P {worst}");
+
+        let points = height_field(|x, y| 0.3 * x - 0.2 * y, half, spacing, noise, seed + 3);
+        let scorer = GraspScorer::new(&points, p).unwrap();
+        let pivots = voxel_pivots(&points, cs, |c| c.truncate().length() < p.open_radius);
+        let (worst, _) = max_score(&scorer, &pivots);
+        assert!(worst < 0.3, "{name}: plane max G_P {worst}");
+    }
+}
