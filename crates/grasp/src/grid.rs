@@ -10,6 +10,9 @@ use crate::GraspError;
 
 /// Largest |coordinate / cell| the grid accepts (keeps cell keys far inside `i64`).
 const MAX_CELL_INDEX: f64 = 1e15;
+/// Cells per query radius: 2 visits 5³ cells of half the radius, a third less volume than 3³
+/// cells of the full radius.
+const CELLS_PER_RADIUS: i64 = 2;
 
 #[derive(Debug, Clone)]
 pub(crate) struct NeighbourGrid {
@@ -31,8 +34,10 @@ fn key(p: DVec3, cell: f64) -> Option<[i64; 3]> {
 }
 
 impl NeighbourGrid {
-    /// Builds the grid with cell edge `radius` (queries look at the 27 cells around a point).
+    /// Builds the grid for queries up to `radius`, with cell edge `radius / CELLS_PER_RADIUS`
+    /// (a query looks at the (2·CELLS_PER_RADIUS + 1)³ cells around its centre).
     pub(crate) fn new(points: &[DVec3], radius: f64) -> Result<Self, GraspError> {
+        let radius = radius / CELLS_PER_RADIUS as f64;
         let mut keyed = Vec::with_capacity(points.len());
         for (i, p) in points.iter().enumerate() {
             let k = key(*p, radius).ok_or_else(|| GraspError::Points {
@@ -41,7 +46,17 @@ impl NeighbourGrid {
             })?;
             keyed.push((k, i));
         }
-        keyed.sort_unstable();
+        // Within a cell, order by position (not input index), so that the visiting order, and
+        // with it every floating-point sum, does not depend on the order of the input.
+        keyed.sort_unstable_by(|(ka, ia), (kb, ib)| {
+            let pa = points.get(*ia).copied().unwrap_or(DVec3::ZERO);
+            let pb = points.get(*ib).copied().unwrap_or(DVec3::ZERO);
+            ka.cmp(kb)
+                .then(pa.x.total_cmp(&pb.x))
+                .then(pa.y.total_cmp(&pb.y))
+                .then(pa.z.total_cmp(&pb.z))
+                .then(ia.cmp(ib))
+        });
         let mut sorted = Vec::with_capacity(points.len());
         let mut runs = HashMap::new();
         let mut start = 0;
@@ -69,9 +84,10 @@ impl NeighbourGrid {
             return;
         };
         let r2 = radius * radius;
-        for dz in -1..=1 {
-            for dy in -1..=1 {
-                for dx in -1..=1 {
+        let reach = ((radius / self.cell).ceil() as i64).clamp(0, CELLS_PER_RADIUS);
+        for dz in -reach..=reach {
+            for dy in -reach..=reach {
+                for dx in -reach..=reach {
                     let cell = [k[0] + dx, k[1] + dy, k[2] + dz];
                     let Some(&(a, b)) = self.runs.get(&cell) else {
                         continue;

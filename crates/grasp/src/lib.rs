@@ -15,7 +15,7 @@
 //!    gives the gripper-scale normal n (oriented to the sky, `up`), the approach axis. The axis passes through p's
 //!    projection onto that plane; tangents t1 (the x axis projected), t2 = n × t1.
 //! 2. **Height profile.** Every point within R_os of the axis gets a height h along n and a
-//!    polar position (r, φ); per sector (12 × 30°) and ring (R_os / 32) the highest h is kept
+//!    polar position (r, φ); per sector (12, about 30° each) and ring (R_os / 32) the highest h is kept
 //!    (the upper envelope, what a spine touches first). The palm height h0 is the highest point
 //!    within Ø_P/4 of the axis; depths δ = h0 − h.
 //! 3. **Terms**, each a smoothstep of a margin:

@@ -1,7 +1,5 @@
 //! Scoring one pivot: local surface frame, sector height profile, the three fit terms.
 
-use std::f64::consts::PI;
-
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
@@ -206,20 +204,22 @@ impl GraspScorer {
         let mut core = f64::NEG_INFINITY;
         let mut neighbours = 0usize;
         let core_radius = p.palm_radius / 2.0;
-        let sector_scale = sectors as f64 / (2.0 * PI);
+        let sector_scale = sectors as f64 / 4.0;
+        let open2 = p.open_radius * p.open_radius;
         self.grid.for_each_within(origin, p.query_radius(), |q| {
             neighbours += 1;
             let v = q - origin;
             let (h, x, y) = (v.dot(normal), v.dot(t1), v.dot(t2));
-            let r = x.hypot(y);
-            if r > p.open_radius {
+            let r2 = x * x + y * y;
+            if r2 > open2 {
                 return;
             }
+            let r = r2.sqrt();
             if r <= core_radius {
                 core = core.max(h);
             }
             let ring = ((r / p.ring_width) as usize).min(rings - 1);
-            let sector = (((y.atan2(x) + PI) * sector_scale) as usize).min(sectors - 1);
+            let sector = ((diamond_angle(x, y) * sector_scale) as usize).min(sectors - 1);
             if let Some(cell) = top.get_mut(sector * rings + ring) {
                 *cell = cell.max(h);
             }
@@ -343,6 +343,27 @@ impl GraspScorer {
     }
 }
 
+/// A monotone stand-in for the polar angle, in [0, 4): the "diamond angle" (position along the
+/// unit L1 circle), much cheaper than `atan2`. Equal steps of it are sectors of 26.6° … 36.9°
+/// for 12 sectors (exactly 90° quadrants for 4).
+fn diamond_angle(x: f64, y: f64) -> f64 {
+    let s = x.abs() + y.abs();
+    if s == 0.0 {
+        return 0.0;
+    }
+    if y >= 0.0 {
+        if x >= 0.0 {
+            y / s
+        } else {
+            1.0 - x / s
+        }
+    } else if x < 0.0 {
+        2.0 - y / s
+    } else {
+        3.0 + x / s
+    }
+}
+
 /// Depth below the palm per ring (positive = below), from a sector's upper envelope `row`
 /// (−∞ = no point): empty rings are interpolated linearly between their measured neighbours;
 /// rings before the first measured one are at the palm (0), rings after the last keep its depth.
@@ -398,6 +419,17 @@ mod tests {
         assert_eq!(smoothstep(1.0, 2.0, 3.0), 1.0);
         assert_eq!(smoothstep(1.0, 2.0, 1.5), 0.5);
         assert_eq!(smoothstep(1.0, 2.0, f64::NAN), 0.0);
+    }
+
+    #[test]
+    fn diamond_angle_is_monotone_around_the_circle() {
+        let mut last = -1.0;
+        for k in 0..3600 {
+            let a = k as f64 / 3600.0 * std::f64::consts::TAU;
+            let d = diamond_angle(a.cos(), a.sin());
+            assert!((0.0..4.0).contains(&d) && d > last, "{k}: {d} after {last}");
+            last = d;
+        }
     }
 
     #[test]

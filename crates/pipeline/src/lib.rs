@@ -39,7 +39,8 @@ pub use config::{
     Method, OrientationConfig, OrientationModeName, PreprocessConfig, PRESET_NAMES,
     THESIS_CURVATURE_RADIUS,
 };
-pub use run::{Detection, Pipeline, StageTime, TargetReport, NOT_EVALUATED};
+pub use gtd_grasp::{GraspFit, GraspPose, GraspScore};
+pub use run::{Detection, Pipeline, StageTime, TargetPose, TargetReport, NOT_EVALUATED};
 
 /// Errors of the pipeline: a bad parameter, or a stage that refused its input.
 #[derive(Debug, thiserror::Error)]

@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use glam::DVec3;
 use gtd_convex::{CurvatureParams, PointCurvature, SurfaceClass};
+use gtd_grasp::{GraspFit, GraspParams, GraspPose, GraspScore, GraspScorer};
 use gtd_mask::{GripperMask, MaskModel};
 use gtd_matcher::{MatchParams, PivotScore};
 use gtd_plane::{FrameDiagnostics, OrientationMode, OrientationPolicy, TerrainFrame};
@@ -23,6 +24,21 @@ pub const NOT_EVALUATED: PointCurvature = PointCurvature {
     class: SurfaceClass::Unclassified,
     neighbors: 0,
 };
+
+/// Method `gtd`: the surface scorer's geometry from the config's gripper, with the ring width
+/// set by the voxel size (the downsampled cloud's spacing); `None` in method `thesis`.
+fn grasp_params(config: &Config) -> Result<Option<GraspParams>, PipelineError> {
+    if config.method != Method::Gtd {
+        return Ok(None);
+    }
+    let gripper = config.gripper_params()?;
+    GraspParams::from_gripper(&gripper, config.grid.voxel_size)
+        .map(Some)
+        .map_err(|e| PipelineError::Parameter {
+            name: "gripper".into(),
+            why: e.to_string(),
+        })
+}
 
 /// Wall time of one stage.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,6 +68,21 @@ pub struct TargetReport {
     pub best_input: DVec3,
     /// Index into [`Detection::scores`] of the best voxel.
     pub best_pivot: usize,
+    /// Method `gtd`: the grasp pose at the best voxel (SPEC "Two methods" 6); `None` in method
+    /// `thesis`.
+    pub pose: Option<TargetPose>,
+}
+
+/// A target's grasp pose in both frames and the fit figures that ranked it (method `gtd`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TargetPose {
+    /// Position, approach direction (unit, out of the surface into free space) and the
+    /// right-handed local frame, terrain frame.
+    pub terrain: GraspPose,
+    /// The same pose in the input frame.
+    pub input: GraspPose,
+    /// The fit figures of the best voxel.
+    pub fit: GraspFit,
 }
 
 /// Everything one run produced.
@@ -77,8 +108,12 @@ pub struct Detection {
     pub interp_spacing: Option<f64>,
     /// The occupancy grid, terrain frame.
     pub grid: VoxelGrid,
-    /// One score per pivot, in pivot order.
+    /// One score per pivot, in pivot order. Method `gtd`: `graspability` is the surface-based
+    /// G_P of [`Detection::grasp`] (SSV, GSV and G stay the voxel matcher's, for reference).
     pub scores: Vec<PivotScore>,
+    /// Method `gtd`: per pivot, the surface-based score with its pose and fit figures
+    /// (gtd-grasp); empty in method `thesis`.
+    pub grasp: Vec<GraspScore>,
     /// Per pivot: ground. Method `thesis`: terrain-frame z of the voxel centre below the
     /// zero-plane threshold; method `gtd`: within the clearance of the local ground surface.
     pub ground: Vec<bool>,
@@ -130,6 +165,8 @@ impl Detection {
 pub struct Pipeline {
     config: Config,
     mask: GripperMask,
+    /// Method `gtd`: the surface scorer's gripper geometry.
+    grasp: Option<GraspParams>,
 }
 
 struct Clock {
@@ -176,7 +213,12 @@ impl Pipeline {
                     why: e.to_string(),
                 }
             })?;
-        Ok(Self { config, mask })
+        let grasp = grasp_params(&config)?;
+        Ok(Self {
+            config,
+            mask,
+            grasp,
+        })
     }
 
     /// A pipeline with a mask given directly (e.g. loaded from a voxel list); its `h_add` is
@@ -187,9 +229,11 @@ impl Pipeline {
     pub fn with_mask(config: Config, mask: GripperMask) -> Result<Self, PipelineError> {
         config.validate()?;
         let h_add = usize::try_from(config.matching.h_add).unwrap_or(0);
+        let grasp = grasp_params(&config)?;
         Ok(Self {
             mask: mask.with_h_add(h_add),
             config,
+            grasp,
         })
     }
 
@@ -295,9 +339,26 @@ impl Pipeline {
         clock.lap("voxelize");
 
         let tsv = u32::try_from(c.matching.tsv).unwrap_or(u32::MAX);
-        let scores = gtd_matcher::match_grid(&grid, &self.mask, &MatchParams { tsv })
+        let mut scores = gtd_matcher::match_grid(&grid, &self.mask, &MatchParams { tsv })
             .map_err(|e| stage_error("matching")(&e))?;
         clock.lap("matching");
+
+        // Method `gtd`: score the pivots against the measured surface (gtd-grasp), not the
+        // voxel layers; interpolated surface is not measured and counts as unseen.
+        let grasp = match (c.method, self.grasp) {
+            (Method::Gtd, Some(params)) => {
+                let scorer = GraspScorer::new(&terrain_cloud, params)
+                    .map_err(|e| stage_error("grasp")(&e))?;
+                let pivots: Vec<DVec3> = scores.iter().map(|s| grid.centre(s.index)).collect();
+                let grasp = scorer.score_all(&pivots);
+                for (s, g) in scores.iter_mut().zip(&grasp) {
+                    s.graspability = g.graspability;
+                }
+                clock.lap("grasp");
+                grasp
+            }
+            _ => Vec::new(),
+        };
 
         let ground: Vec<bool> = scores
             .iter()
@@ -317,6 +378,7 @@ impl Pipeline {
             interp_spacing,
             grid,
             scores,
+            grasp,
             ground,
             interpolated,
             curvature: None,
@@ -417,6 +479,13 @@ impl Pipeline {
                 centroid_input: d.frame.to_input(t.centroid),
                 best_input: d.frame.to_input(t.best),
                 best_pivot: t.best_index,
+                pose: d.grasp.get(t.best_index).and_then(|g| {
+                    g.pose.map(|p| TargetPose {
+                        terrain: p,
+                        input: p.transformed(d.frame.rotation, d.frame.origin),
+                        fit: g.fit,
+                    })
+                }),
             })
             .collect();
         d.curvature = Some(curvature);

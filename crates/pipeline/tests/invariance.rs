@@ -82,7 +82,14 @@ proptest! {
         let a = run(base, &cloud);
         let b = run(moved_config, &moved);
         prop_assert_eq!(a.grid.dims(), b.grid.dims());
-        prop_assert_eq!(scores(&a), scores(&b));
+        // The voxel counts are exact; method gtd's surface score (floating point on the moved
+        // points) agrees to rounding.
+        let counts = |d: &Detection| d.scores.iter().map(|s| (s.ssv, s.gsv)).collect::<Vec<_>>();
+        prop_assert_eq!(counts(&a), counts(&b));
+        for (sa, sb) in a.scores.iter().zip(&b.scores) {
+            prop_assert!((sa.graspability - sb.graspability).abs() < 1e-6,
+                "{} vs {}", sa.graspability, sb.graspability);
+        }
 
         // With downsampling on, leaves are input-frame aligned: compare the distributions.
         let mut on = config(true);
@@ -190,6 +197,7 @@ fn flat_ground_is_flagged_and_domes_score() {
             "interpolate",
             "voxelize",
             "matching",
+            "grasp",
             "ground"
         ]
     );
