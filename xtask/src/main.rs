@@ -5,10 +5,13 @@
 //! - `fixtures check|regen` — golden fixtures of the primitive-shape scenario.
 //! - `bench [--quick] [--json FILE]` — per-stage and end-to-end timings.
 //! - `fuzz --seconds N` — run every fuzz target for N seconds.
+//! - `quality [--scenes N] [--write]` — the labelled quality benchmark of both methods
+//!   (docs/QUALITY.md); fails when method `gtd` misses its goals.
 
 mod bench;
 mod fixtures;
 mod fuzz;
+mod quality;
 mod realdata;
 
 use std::path::{Path, PathBuf};
@@ -21,6 +24,7 @@ fn main() -> ExitCode {
         Some("fixtures") => fixtures::run(&args[1..]),
         Some("bench") => bench::run(&args[1..]),
         Some("fuzz") => fuzz::run(&args[1..]),
+        Some("quality") => quality::run(&args[1..]),
         Some(other) => Err(format!("unknown task `{other}`\n{USAGE}")),
         None => Err(USAGE.to_string()),
     };
@@ -33,7 +37,7 @@ fn main() -> ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N>";
+const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--write]>";
 
 /// The workspace root (parent of this crate's directory).
 pub fn workspace_root() -> PathBuf {

@@ -26,7 +26,8 @@
 //!      R ≤ R_max = (R_os² + L_S²)/(2·L_S) (SCAR-E 0.246 m): broad mounds and planes fail;
 //!    * *contact* (per sector): walking the spine-tip path from open (R_os, D_os) to closed
 //!      (R_B, H_c) inwards, the first ring where the surface is at or above the path is the
-//!      contact; there the surface must slope by at least 15° (ramp 10°–20°), or the spine
+//!      contact; there the surface (a least-squares line over ±Ø_P/4 of the profile) must
+//!      slope by at least 15° (ramp 10°–20°), or the spine
 //!      slides (the floor beside a pebble, a plane). No contact at all: the fingers close in the
 //!      air. A dome on flat ground is met before the ground for
 //!      R ≥ R_min = (R_os + k·D_os)/(1 + k), k = (R_os − R_B)/(H_c − D_os) (SCAR-E 0.071 m).

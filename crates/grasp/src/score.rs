@@ -286,11 +286,7 @@ impl GraspScorer {
             let wrap = smoothstep(p.wrap_depth / 2.0, p.wrap_depth, drop);
             let (contact, slope) = match contact_ring(p, &depth) {
                 Some(j) => {
-                    let j0 = j.saturating_sub(window);
-                    let run = (j - j0).max(1) as f64 * p.ring_width;
-                    let rise = depth.get(j).copied().unwrap_or(0.0)
-                        - depth.get(j0).copied().unwrap_or(0.0);
-                    let alpha = (rise / run).atan();
+                    let alpha = contact_slope(&depth, j, window, p.ring_width);
                     depth_sum += depth.get(j).copied().unwrap_or(0.0);
                     depth_n += 1;
                     (
@@ -400,6 +396,31 @@ fn fill_profile(row: &[f64], h0: f64, depth: &mut [f64]) {
     }
 }
 
+/// Slope angle (radians, positive = the surface falls away outwards) of the depth profile at
+/// ring `j`: the least-squares line through the rings `j − window ..= j + window` (clamped to
+/// the profile), so that noise and a second, misregistered layer do not decide it.
+fn contact_slope(depth: &[f64], j: usize, window: usize, ring_width: f64) -> f64 {
+    let lo = j.saturating_sub(window);
+    let hi = (j + window).min(depth.len().saturating_sub(1));
+    let n = (hi + 1).saturating_sub(lo) as f64;
+    if n < 2.0 {
+        return 0.0;
+    }
+    let (mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0);
+    for (k, d) in depth.iter().enumerate().take(hi + 1).skip(lo) {
+        let x = k as f64 * ring_width;
+        sx += x;
+        sy += d;
+        sxx += x * x;
+        sxy += x * d;
+    }
+    let denominator = n * sxx - sx * sx;
+    if denominator <= 0.0 {
+        return 0.0;
+    }
+    ((n * sxy - sx * sy) / denominator).atan()
+}
+
 /// The outermost ring (from R_os inwards to R_B) where the surface is at or above the closing
 /// spine path: the first contact of the closing spines. `None`: they close without contact.
 fn contact_ring(p: &GraspParams, depth: &[f64]) -> Option<usize> {
@@ -430,6 +451,14 @@ mod tests {
             assert!((0.0..4.0).contains(&d) && d > last, "{k}: {d} after {last}");
             last = d;
         }
+    }
+
+    #[test]
+    fn contact_slope_fits_a_line() {
+        let depth: Vec<f64> = (0..20).map(|k| 0.5 * k as f64 * 0.01).collect();
+        let alpha = contact_slope(&depth, 10, 3, 0.01);
+        assert!((alpha - 0.5f64.atan()).abs() < 1e-12);
+        assert_eq!(contact_slope(&depth[..1], 0, 3, 0.01), 0.0);
     }
 
     #[test]

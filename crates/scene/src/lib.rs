@@ -14,6 +14,10 @@
 //!   pinhole model of Eq. 2-3 … 2-12 (depth = optical z) and each camera's depth encoding, so
 //!   that [`gtd_merge::merge`] (Eq. 3-1 … 3-4) turns them back into a cloud.
 //!
+//! * **labelled benchmark scenes** — [`labelled_scene`]: seeded rock fields of graded sizes
+//!   on tilted, undulating floors with noise and a misregistered second view, every point
+//!   labelled graspable or not from the geometry (the quality benchmark, `cargo xtask quality`).
+//!
 //! Frames: the world is z up with the ground at `z = 0`; the robot frame is REP-103 and
 //! [`robot_pose`] places it in the world. Metres and radians throughout.
 //!
@@ -43,6 +47,7 @@
 
 mod geometry;
 mod implicit;
+mod labelled;
 mod render;
 mod rng;
 mod sampling;
@@ -50,6 +55,9 @@ mod scene;
 mod shapes;
 
 pub use implicit::{Bump, Hills, Rock, MIN_STEP};
+pub use labelled::{
+    labelled_scene, FeatureKind, LabelledFeature, LabelledScene, LabelledSceneSpec, SurfaceLabel,
+};
 pub use render::{render_depth, robot_pose, MAX_RENDER_PIXELS};
 pub use rng::SplitMix64;
 pub use sampling::MAX_SAMPLE_POINTS;
