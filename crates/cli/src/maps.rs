@@ -226,22 +226,75 @@ fn ply_bytes(table: &PlyTable) -> Result<Vec<u8>, CliError> {
     Ok(buf)
 }
 
-/// Targets as JSON values (both frames).
+/// Targets as JSON values (both frames); method `gtd` adds each target's `pose`.
 pub fn targets_json(d: &Detection) -> Value {
     Value::Array(
         d.targets
             .iter()
             .map(|t| {
-                json!({
+                let mut v = json!({
                     "rank": t.rank,
                     "score": t.score,
                     "members": t.members,
                     "input": {"centroid": xyz(t.centroid_input), "best": xyz(t.best_input)},
                     "terrain": {"centroid": xyz(t.centroid_terrain), "best": xyz(t.best_terrain)},
-                })
+                });
+                if let (Some(pose), Some(obj)) = (&t.pose, v.as_object_mut()) {
+                    obj.insert("pose".into(), pose_json(pose));
+                }
+                v
             })
             .collect(),
     )
+}
+
+/// A target's grasp pose (method `gtd`): position, approach direction (unit, out of the surface
+/// into free space) and the right-handed frame (x, y, approach) in both frames, and the fit
+/// figures that ranked it.
+fn pose_json(p: &gtd_pipeline::TargetPose) -> Value {
+    let frame = |g: &gtd_pipeline::GraspPose| {
+        json!({
+            "position": xyz(g.position),
+            "approach": xyz(g.approach),
+            "x_axis": xyz(g.x_axis),
+            "y_axis": xyz(g.y_axis),
+        })
+    };
+    let f = &p.fit;
+    json!({
+        "input": frame(&p.input),
+        "terrain": frame(&p.terrain),
+        "fit": {
+            "free": f.free,
+            "wrap": f.wrap,
+            "contact": f.contact,
+            "clearance_m": f.clearance,
+            "min_drop_m": f.min_drop,
+            "min_contact_slope_deg": f.min_contact_slope_deg,
+            "mean_contact_depth_m": f.mean_contact_depth,
+            "sectors_seen": f.sectors_seen,
+            "neighbours": f.neighbours,
+            "plane_rms_m": f.plane_rms,
+        },
+    })
+}
+
+/// Extra targets.csv columns of method `gtd` (input frame pose and the three fit terms).
+const POSE_CSV_HEADER: &str = ",approach_x,approach_y,approach_z,xaxis_x,xaxis_y,xaxis_z,\
+yaxis_x,yaxis_y,yaxis_z,fit_free,fit_wrap,fit_contact";
+
+/// The values of [`POSE_CSV_HEADER`] for one target (empty fields without a pose).
+fn pose_csv_fields(t: &gtd_pipeline::TargetReport) -> String {
+    match &t.pose {
+        Some(p) => {
+            let (a, x, y, f) = (p.input.approach, p.input.x_axis, p.input.y_axis, &p.fit);
+            format!(
+                ",{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.4},{:.4},{:.4}",
+                a.x, a.y, a.z, x.x, x.y, x.z, y.x, y.y, y.z, f.free, f.wrap, f.contact
+            )
+        }
+        None => ",".repeat(12),
+    }
 }
 
 /// The full report.json value.
@@ -357,8 +410,13 @@ pub fn build_outputs(m: &MapInputs) -> Result<OutputSet, CliError> {
         out.add("curvature_map.ply", ply_bytes(&table)?);
         let mut t_csv = String::from(
             "rank,score,members,centroid_x,centroid_y,centroid_z,best_x,best_y,best_z,\
-centroid_x_terrain,centroid_y_terrain,centroid_z_terrain,best_x_terrain,best_y_terrain,best_z_terrain\n",
+centroid_x_terrain,centroid_y_terrain,centroid_z_terrain,best_x_terrain,best_y_terrain,best_z_terrain",
         );
+        let with_pose = d.method == gtd_pipeline::Method::Gtd;
+        if with_pose {
+            t_csv.push_str(POSE_CSV_HEADER);
+        }
+        t_csv.push('\n');
         for t in &d.targets {
             let (c, b, ct, bt) = (
                 t.centroid_input,
@@ -366,11 +424,15 @@ centroid_x_terrain,centroid_y_terrain,centroid_z_terrain,best_x_terrain,best_y_t
                 t.centroid_terrain,
                 t.best_terrain,
             );
-            let _ = writeln!(
+            let _ = write!(
                 t_csv,
                 "{},{:.6},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
                 t.rank, t.score, t.members, c.x, c.y, c.z, b.x, b.y, b.z, ct.x, ct.y, ct.z, bt.x, bt.y, bt.z
             );
+            if with_pose {
+                t_csv.push_str(&pose_csv_fields(t));
+            }
+            t_csv.push('\n');
         }
         out.add("targets.csv", t_csv.into_bytes());
         out.add(

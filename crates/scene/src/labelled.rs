@@ -201,7 +201,13 @@ impl Placed {
     fn height(&self, x: f64, y: f64) -> Option<f64> {
         let d2 = (x - self.centre.x).powi(2) + (y - self.centre.y).powi(2);
         let r2 = self.feature.radius.powi(2);
-        (d2 < r2).then(|| self.centre.z + (r2 - d2).sqrt())
+        // A mound is the cap over its base only (its sphere is metres wide).
+        let reach = if self.feature.kind == FeatureKind::Mound {
+            self.feature.base_radius.powi(2)
+        } else {
+            r2
+        };
+        (d2 < reach).then(|| self.centre.z + (r2 - d2).sqrt())
     }
 }
 
@@ -478,6 +484,21 @@ mod tests {
                         rock.is_some(),
                         "scene {index}: rock-top point {p} on no rock"
                     );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn mounds_stay_within_their_base() {
+        for index in [0u64, 3, 6, 9] {
+            let s = small(index);
+            let Some(m) = s.features.iter().find(|f| f.kind == FeatureKind::Mound) else {
+                continue;
+            };
+            for (p, l) in s.points.iter().zip(&s.labels) {
+                if *l == SurfaceLabel::Mound {
+                    assert!((p.truncate() - m.top.truncate()).length() <= m.base_radius + 0.01);
                 }
             }
         }
