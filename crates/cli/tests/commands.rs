@@ -206,3 +206,62 @@ fn sampled_cloud_round_trips_through_pcd() {
     assert!(cloud.points.len() > 15_000, "{}", cloud.points.len());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn gtd_targets_carry_a_pose_in_json_and_csv() {
+    let dir = temp("pose");
+    let pcd = dir.join("rocks.pcd");
+    gtd(&[
+        "simulate",
+        "--scene",
+        "rocks:3",
+        "--density",
+        "6000",
+        "--noise",
+        "0.001",
+        "-o",
+        pcd.to_str().unwrap(),
+    ]);
+    for method in ["gtd", "thesis"] {
+        let out = dir.join(method);
+        gtd(&[
+            "detect",
+            pcd.to_str().unwrap(),
+            "--preset",
+            "scenario4-prescan",
+            "--method",
+            method,
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        let t: Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("targets.json")).unwrap())
+                .unwrap();
+        let targets = t["targets"].as_array().unwrap();
+        let csv = std::fs::read_to_string(out.join("targets.csv")).unwrap();
+        let header = csv.lines().next().unwrap();
+        if method == "thesis" {
+            assert!(targets.iter().all(|v| v.get("pose").is_none()));
+            assert!(!header.contains("approach_x"), "{header}");
+            continue;
+        }
+        assert!(!targets.is_empty(), "no gtd target on rocks:3");
+        assert!(header.ends_with("approach_x,approach_y,approach_z,xaxis_x,xaxis_y,xaxis_z,yaxis_x,yaxis_y,yaxis_z,fit_free,fit_wrap,fit_contact"), "{header}");
+        for v in targets {
+            let a = &v["pose"]["input"]["approach"];
+            let (x, y, z) = (
+                a["x"].as_f64().unwrap(),
+                a["y"].as_f64().unwrap(),
+                a["z"].as_f64().unwrap(),
+            );
+            assert!(((x * x + y * y + z * z).sqrt() - 1.0).abs() < 1e-9, "{v}");
+            assert!(z > 0.0, "approach into free space (up): {v}");
+            assert!(v["pose"]["fit"]["free"].as_f64().is_some());
+        }
+        for line in csv.lines().skip(1) {
+            assert_eq!(line.split(',').count(), header.split(',').count(), "{line}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
