@@ -21,6 +21,8 @@ pub(crate) struct NeighbourGrid {
     sorted: Vec<DVec3>,
     /// Cell key → range in `sorted`.
     runs: HashMap<[i64; 3], (usize, usize)>,
+    /// Cell key → bounding box (min, max) of its points.
+    boxes: HashMap<[i64; 3], (DVec3, DVec3)>,
 }
 
 fn key(p: DVec3, cell: f64) -> Option<[i64; 3]> {
@@ -59,22 +61,60 @@ impl NeighbourGrid {
         });
         let mut sorted = Vec::with_capacity(points.len());
         let mut runs = HashMap::new();
+        let mut boxes = HashMap::new();
         let mut start = 0;
+        let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
         for (n, (k, i)) in keyed.iter().enumerate() {
             if let Some(p) = points.get(*i) {
                 sorted.push(*p);
+                lo = lo.min(*p);
+                hi = hi.max(*p);
             }
             let next = keyed.get(n + 1).map(|(k2, _)| k2);
             if next != Some(k) {
                 runs.insert(*k, (start, n + 1));
+                boxes.insert(*k, (lo, hi));
                 start = n + 1;
+                (lo, hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
             }
         }
         Ok(Self {
             cell: radius,
             sorted,
             runs,
+            boxes,
         })
+    }
+
+    /// A lower bound of `(q − origin)·direction` over every point q within `radius` of
+    /// `centre` (from the bounding boxes of the cells in reach; +∞ when there are none).
+    pub(crate) fn lower_bound_along(
+        &self,
+        centre: DVec3,
+        radius: f64,
+        origin: DVec3,
+        direction: DVec3,
+    ) -> f64 {
+        let Some(k) = key(centre, self.cell) else {
+            return f64::INFINITY;
+        };
+        let reach = ((radius / self.cell).ceil() as i64).clamp(0, CELLS_PER_RADIUS);
+        let offset = origin.dot(direction);
+        let mut bound = f64::INFINITY;
+        for dz in -reach..=reach {
+            for dy in -reach..=reach {
+                for dx in -reach..=reach {
+                    let cell = [k[0] + dx, k[1] + dy, k[2] + dz];
+                    let Some(&(lo, hi)) = self.boxes.get(&cell) else {
+                        continue;
+                    };
+                    let a = lo * direction;
+                    let b = hi * direction;
+                    bound = bound.min(a.min(b).element_sum() - offset);
+                }
+            }
+        }
+        bound
     }
 
     /// Calls `f` on every point within `radius` (≤ the cell edge) of `centre`, inclusive, in a
@@ -125,6 +165,24 @@ mod tests {
                 .count();
             assert_eq!(found.len(), expected);
         }
+    }
+
+    #[test]
+    fn lower_bound_is_below_every_point() {
+        let points: Vec<DVec3> = (0..500)
+            .map(|i| {
+                let f = i as f64;
+                DVec3::new((f * 0.37).sin(), (f * 0.11).cos(), (f * 0.07).sin() * 0.5)
+            })
+            .collect();
+        let grid = NeighbourGrid::new(&points, 0.4).unwrap();
+        let n = DVec3::new(0.3, -0.2, 0.9).normalize();
+        let o = DVec3::new(0.1, 0.2, -0.1);
+        let c = DVec3::new(0.2, 0.1, 0.0);
+        let bound = grid.lower_bound_along(c, 0.4, o, n);
+        let mut lowest = f64::INFINITY;
+        grid.for_each_within(c, 0.4, |p| lowest = lowest.min((p - o).dot(n)));
+        assert!(bound <= lowest && bound.is_finite());
     }
 
     #[test]

@@ -44,6 +44,10 @@ impl GraspPose {
 }
 
 /// The figures a score was computed from (lengths in metres, in the local frame).
+///
+/// A pivot rejected by the exact shortcut (no point of its neighbourhood can lie L_S/2 below
+/// the palm, so G_P = 0 without the profile) has `sectors_seen = 0`, `neighbours = 0`, the
+/// terms 0 and `min_drop` = an upper bound of its deepest drop.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GraspFit {
     /// Free-volume term in [0, 1]: 1 when nothing rises above the palm within R_os.
@@ -157,7 +161,9 @@ impl GraspScorer {
         let mut n_pts = 0usize;
         let mut sum = DVec3::ZERO;
         let mut outer = [[0.0f64; 3]; 3];
+        let mut near = Vec::new();
         self.grid.for_each_within(pivot, p.normal_radius, |q| {
+            near.push(q);
             let d = q - pivot;
             n_pts += 1;
             sum += d;
@@ -196,14 +202,54 @@ impl GraspScorer {
         };
         let t1 = (reference - reference.dot(normal) * normal).normalize();
         let t2 = normal.cross(t1);
+        let pose = GraspPose {
+            position: origin,
+            approach: normal,
+            x_axis: t1,
+            y_axis: t2,
+        };
 
-        // 2. Sector × ring upper envelope of the height above the local plane.
+        // 2. The palm height h0: the highest of the normal's points within Ø_P/4 of the axis.
+        let core_radius = p.palm_radius / 2.0;
+        let core2 = core_radius * core_radius;
+        let core = near.iter().fold(f64::NEG_INFINITY, |m, q| {
+            let v = *q - origin;
+            let h = v.dot(normal);
+            if (v - h * normal).length_squared() <= core2 {
+                m.max(h)
+            } else {
+                m
+            }
+        });
+        let h0 = if core.is_finite() { core } else { 0.0 };
+        let plane_rms = eig[0].max(0.0).sqrt();
+
+        // Exact shortcut: when no point of the neighbourhood can lie more than L_S/2 below the
+        // palm (a bound from the grid cells' boxes), every sector's wrap term is 0, so G_P = 0
+        // without the profile (most of a flat floor).
+        let lowest = self
+            .grid
+            .lower_bound_along(origin, p.query_radius(), origin, normal);
+        if h0 - lowest <= p.wrap_depth / 2.0 {
+            return GraspScore {
+                graspability: 0.0,
+                pose: Some(GraspPose {
+                    position: origin + h0 * normal,
+                    ..pose
+                }),
+                fit: GraspFit {
+                    min_drop: (h0 - lowest).max(0.0),
+                    plane_rms,
+                    ..GraspFit::NONE
+                },
+            };
+        }
+
+        // 3. Sector × ring upper envelope of the height above the local plane.
         let rings = p.rings();
         let sectors = p.sectors;
         let mut top = vec![f64::NEG_INFINITY; sectors * rings];
-        let mut core = f64::NEG_INFINITY;
         let mut neighbours = 0usize;
-        let core_radius = p.palm_radius / 2.0;
         let sector_scale = sectors as f64 / 4.0;
         let open2 = p.open_radius * p.open_radius;
         self.grid.for_each_within(origin, p.query_radius(), |q| {
@@ -215,16 +261,12 @@ impl GraspScorer {
                 return;
             }
             let r = r2.sqrt();
-            if r <= core_radius {
-                core = core.max(h);
-            }
             let ring = ((r / p.ring_width) as usize).min(rings - 1);
             let sector = ((diamond_angle(x, y) * sector_scale) as usize).min(sectors - 1);
             if let Some(cell) = top.get_mut(sector * rings + ring) {
                 *cell = cell.max(h);
             }
         });
-        let h0 = if core.is_finite() { core } else { 0.0 };
         let clearance = top
             .iter()
             .filter(|t| t.is_finite())
@@ -236,7 +278,7 @@ impl GraspScorer {
         };
         let free = 1.0 - smoothstep(p.free_tolerance, 2.0 * p.free_tolerance, clearance);
 
-        // 3. Per sector: wrap (drop within R_os) and contact (slope where the spines meet it).
+        // 4. Per sector: wrap (drop within R_os) and contact (slope where the spines meet it).
         let first_outer = ((p.palm_radius / p.ring_width).floor() as usize).min(rings - 1);
         let window = ((core_radius / p.ring_width).round() as usize).max(1);
         let mut worst = 1.0f64;
@@ -311,9 +353,7 @@ impl GraspScorer {
             graspability,
             pose: Some(GraspPose {
                 position: origin + h0 * normal,
-                approach: normal,
-                x_axis: t1,
-                y_axis: t2,
+                ..pose
             }),
             fit: GraspFit {
                 free,
@@ -333,7 +373,7 @@ impl GraspScorer {
                 },
                 sectors_seen: seen,
                 neighbours,
-                plane_rms: eig[0].max(0.0).sqrt(),
+                plane_rms,
             },
         }
     }
