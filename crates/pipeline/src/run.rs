@@ -465,8 +465,27 @@ impl Pipeline {
             .map(|p| p.palm_diameter / 1000.0)
             .unwrap_or(0.071);
         let tolerance = c.curvature.cluster_tolerance.unwrap_or(palm_m);
-        let clusters = gtd_convex::cluster_targets(&pivots, &gp, &candidates, tolerance)
+        let mut clusters = gtd_convex::cluster_targets(&pivots, &gp, &candidates, tolerance)
             .map_err(|e| stage_error("targets")(&e))?;
+        // Method `gtd`: many voxels of a hold score G_P = 1 (it can be grasped from a range of
+        // directions); among the members that tie with the best, the one nearest the centroid
+        // is the best voxel — the top of a dome, not a point on its rim.
+        if c.method == Method::Gtd {
+            for t in &mut clusters {
+                let mut best = (t.best - t.centroid).length();
+                for &i in &t.member_indices {
+                    let (Some(&g), Some(&p)) = (gp.get(i), pivots.get(i)) else {
+                        continue;
+                    };
+                    let dist = (p - t.centroid).length();
+                    if g >= t.score && dist < best {
+                        best = dist;
+                        t.best = p;
+                        t.best_index = i;
+                    }
+                }
+            }
+        }
         d.targets = clusters
             .into_iter()
             .enumerate()

@@ -72,6 +72,15 @@ fn gtd_targets_sit_on_graspable_features_only() {
             "dome r {r}: {:?}",
             d.targets
         );
+        // The best voxel is at the top, not on the rim.
+        let top = DVec2::new(x, -0.35);
+        assert!(
+            d.targets
+                .iter()
+                .any(|t| (t.best_input.truncate() - top).length() < 0.03),
+            "dome r {r}: best voxels {:?}",
+            d.targets.iter().map(|t| t.best_input).collect::<Vec<_>>()
+        );
     }
     assert_eq!(near(&d, DVec2::new(0.55, -0.35), 0.12), 0, "0.05 m dome");
     assert_eq!(near(&d, DVec2::new(0.6, 0.35), 0.1), 0, "pebble");
