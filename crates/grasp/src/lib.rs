@@ -75,7 +75,7 @@ mod params;
 mod score;
 
 pub use params::{
-    GraspParams, CONTACT_SLOPE_RAMP_DEG, DEFAULT_SECTORS, MIN_CONTACT_SLOPE_DEG,
+    GraspParams, CONTACT_SLOPE_RAMP_DEG, DEFAULT_SECTORS, MAX_RINGS, MIN_CONTACT_SLOPE_DEG,
     RINGS_PER_OPEN_RADIUS,
 };
 pub use score::{smoothstep, GraspFit, GraspPose, GraspScore, GraspScorer, MIN_NORMAL_POINTS};

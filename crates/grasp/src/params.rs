@@ -9,6 +9,8 @@ use crate::GraspError;
 pub const DEFAULT_SECTORS: usize = 12;
 /// Rings per open spine radius: the radial resolution of the height profile is R_os / 32.
 pub const RINGS_PER_OPEN_RADIUS: f64 = 32.0;
+/// Most rings a profile may have (bounds the per-pivot allocation).
+pub const MAX_RINGS: usize = 4096;
 /// Contact slope below which a spine slides instead of holding (degrees). One constant for
 /// every gripper; the score ramps over ±[`CONTACT_SLOPE_RAMP_DEG`] around it.
 pub const MIN_CONTACT_SLOPE_DEG: f64 = 15.0;
@@ -126,7 +128,8 @@ impl GraspParams {
 
     /// Checks the geometry: finite positive lengths, a spine path that runs inwards and
     /// downwards (R_B < R_os, D_os < H_c), a palm inside the open radius, a wrap depth no
-    /// deeper than the closing depth, 4 … 360 sectors, at least 4 rings, a finite nonzero `up`.
+    /// deeper than the closing depth, 4 … 360 sectors, 4 … [`MAX_RINGS`] rings, a finite nonzero
+    /// `up`.
     ///
     /// # Errors
     /// [`GraspError::Parameter`] or [`GraspError::Geometry`] naming the field.
@@ -188,6 +191,15 @@ impl GraspParams {
                 "wrap depth L_S = {:.4} m must not exceed the closing height H_c = {:.4} m",
                 self.wrap_depth, self.closed_depth
             )));
+        }
+        if self.open_radius / self.ring_width > MAX_RINGS as f64 {
+            return Err(GraspError::Parameter {
+                name: "ring_width",
+                reason: format!(
+                    "{} m gives more than {MAX_RINGS} rings within R_os = {} m",
+                    self.ring_width, self.open_radius
+                ),
+            });
         }
         if self.open_radius / self.ring_width < 4.0 {
             return Err(GraspError::Parameter {
@@ -302,5 +314,8 @@ mod tests {
         p.closed_radius = 0.05;
         p.sectors = 2;
         assert!(p.validate().unwrap_err().to_string().contains("sectors"));
+        p.sectors = 12;
+        p.ring_width = 1e-9;
+        assert!(p.validate().unwrap_err().to_string().contains("rings"));
     }
 }
