@@ -18,7 +18,9 @@ use crate::{parse_vec3, CliError, OnOff};
 #[command(
     after_help = "Outputs (in DIR, default ./gtd-out): graspability_map.ply, graspable_points.csv, \
 report.json, curvature_map.ply, targets.csv, targets.json; with --export-voxels voxels.csv and voxels.json; \
-with --png the rendered images; with --html view.html.\n\nExample:\n  gtd detect ../shared/data/artificial_rocks.pcd --preset scenario4-prescan -o out/"
+with --png the rendered images; with --html view.html.\n\nMethods: `gtd` (default) fixes the thesis's method-level defects (frame never upside down, \
+ground from a local ground surface, bounded interpolation); `thesis` is the thesis's algorithm bit for bit. \
+See docs/METHOD-gtd-frame.md.\n\nExample:\n  gtd detect ../shared/data/artificial_rocks.pcd --preset scenario4-prescan -o out/"
 )]
 pub struct DetectArgs {
     /// Input point cloud (.pcd or .ply). Omit when using --rig/--depth.
@@ -285,6 +287,16 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
         }
     };
     let (detection, reader_dropped, read_ms) = detection;
+    let diag = &detection.frame_diagnostics;
+    if diag.weak_evidence && !a.quiet {
+        eprintln!(
+            "warning: the terrain frame rests on weak evidence (cloud kind `{}`: {}; tilt {:.1}° from the input z); \
+             if the map looks upside down, pass --cloud-kind world|sensor, --up or --viewpoint",
+            diag.kind.map_or("?", |k| k.name()),
+            diag.kind_reason,
+            diag.tilt_from_input_z_rad.to_degrees()
+        );
+    }
     progress.set("writing maps");
     let map_inputs = MapInputs {
         input_label: &input_label,
