@@ -81,7 +81,9 @@ fn assert_same_up_to(a: &Detection, b: &Detection, motion: impl Fn(DVec3) -> DVe
         .scores
         .iter()
         .zip(&b.scores)
-        .filter(|(x, y)| x.index != y.index || x.graspability.to_bits() != y.graspability.to_bits())
+        // G_P of method gtd is computed in floating point on the moved points (gtd-grasp):
+        // equal to rounding.
+        .filter(|(x, y)| x.index != y.index || (x.graspability - y.graspability).abs() > 1e-6)
         .count();
     assert_eq!(
         mismatched,
@@ -92,7 +94,12 @@ fn assert_same_up_to(a: &Detection, b: &Detection, motion: impl Fn(DVec3) -> DVe
     assert_eq!(a.ground, b.ground);
     assert_eq!(a.targets.len(), b.targets.len());
     for (ta, tb) in a.targets.iter().zip(&b.targets) {
-        assert_eq!(ta.score.to_bits(), tb.score.to_bits());
+        assert!(
+            (ta.score - tb.score).abs() <= 1e-6,
+            "{} vs {}",
+            ta.score,
+            tb.score
+        );
         let moved = motion(ta.best_input);
         assert!(
             (moved - tb.best_input).length() < 1e-6 * (1.0 + moved.length()),
