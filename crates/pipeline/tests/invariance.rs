@@ -116,7 +116,14 @@ proptest! {
         let c = run(config(true), &doubled);
         prop_assert_eq!(&a.terrain_cloud, &b.terrain_cloud);
         prop_assert_eq!(scores(&a), scores(&b));
-        prop_assert_eq!(scores(&a), scores(&c));
+        // Voxel counts exact; method gtd's surface G_P (floating point on the downsampled
+        // centroids of the doubled cloud) to rounding.
+        let counts = |d: &Detection| d.scores.iter().map(|s| (s.ssv, s.gsv)).collect::<Vec<_>>();
+        prop_assert_eq!(counts(&a), counts(&c));
+        for (sa, sc) in a.scores.iter().zip(&c.scores) {
+            prop_assert!((sa.graspability - sc.graspability).abs() < 1e-6,
+                "{} vs {}", sa.graspability, sc.graspability);
+        }
     }
 }
 
@@ -199,7 +206,6 @@ fn flat_ground_is_flagged_and_domes_score() {
             "interpolate",
             "voxelize",
             "matching",
-            "grasp",
             "ground"
         ]
     );
