@@ -39,7 +39,8 @@ pub use config::{
     Method, OrientationConfig, OrientationModeName, PreprocessConfig, PRESET_NAMES,
     THESIS_CURVATURE_RADIUS,
 };
-pub use run::{Detection, Pipeline, StageTime, TargetReport, NOT_EVALUATED};
+pub use gtd_grasp::{GraspFit, GraspPose, GraspScore};
+pub use run::{Detection, Pipeline, StageTime, TargetPose, TargetReport, NOT_EVALUATED};
 
 /// Errors of the pipeline: a bad parameter, or a stage that refused its input.
 #[derive(Debug, thiserror::Error)]
@@ -87,6 +88,9 @@ pub enum StageError {
     /// gtd-ground (the ground surface of method `gtd`).
     #[error(transparent)]
     Ground(#[from] gtd_ground::GroundError),
+    /// gtd-grasp (the surface scorer of method `gtd`).
+    #[error(transparent)]
+    Grasp(#[from] gtd_grasp::GraspError),
     /// gtd-interp (interpolation).
     #[error(transparent)]
     Interp(#[from] gtd_interp::InterpError),

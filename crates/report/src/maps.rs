@@ -134,6 +134,85 @@ pub struct TargetPoints {
     pub best: Xyz,
 }
 
+/// A grasp pose in one frame (method `gtd`): position, approach direction (unit, out of the
+/// surface into free space, along which the gripper closes) and the right-handed frame
+/// (x_axis, y_axis, approach).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PoseFrame {
+    /// Where the palm centre goes \[m\].
+    pub position: Xyz,
+    /// Approach direction (unit).
+    pub approach: Xyz,
+    /// First axis of the local frame (unit).
+    pub x_axis: Xyz,
+    /// Second axis (unit); x_axis × y_axis = approach.
+    pub y_axis: Xyz,
+}
+
+/// The fit figures that ranked a target (method `gtd`, docs/METHOD.md "scoring and gripper fit").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PoseFit {
+    /// Free-palm term.
+    pub free: f64,
+    /// Wrap term (the worst sector).
+    pub wrap: f64,
+    /// Contact term (the worst sector).
+    pub contact: f64,
+    /// Clearance above the palm \[m\].
+    pub clearance_m: f64,
+    /// Smallest drop of the surface within the finger reach \[m\].
+    pub min_drop_m: f64,
+    /// Smallest contact slope \[deg\].
+    pub min_contact_slope_deg: f64,
+    /// Mean depth of the contacts \[m\].
+    pub mean_contact_depth_m: f64,
+    /// Sectors with measurements.
+    pub sectors_seen: usize,
+    /// Points in the local frame's neighbourhood.
+    pub neighbours: usize,
+    /// RMS of the local plane fit \[m\].
+    pub plane_rms_m: f64,
+}
+
+/// A target's pose in both frames and its fit figures (method `gtd`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TargetPose {
+    /// Input frame.
+    pub input: PoseFrame,
+    /// Terrain frame.
+    pub terrain: PoseFrame,
+    /// The fit figures.
+    pub fit: PoseFit,
+}
+
+impl From<&gtd_pipeline::TargetPose> for TargetPose {
+    fn from(p: &gtd_pipeline::TargetPose) -> Self {
+        let frame = |g: &gtd_pipeline::GraspPose| PoseFrame {
+            position: g.position.into(),
+            approach: g.approach.into(),
+            x_axis: g.x_axis.into(),
+            y_axis: g.y_axis.into(),
+        };
+        let f = &p.fit;
+        TargetPose {
+            input: frame(&p.input),
+            terrain: frame(&p.terrain),
+            fit: PoseFit {
+                free: f.free,
+                wrap: f.wrap,
+                contact: f.contact,
+                clearance_m: f.clearance,
+                min_drop_m: f.min_drop,
+                min_contact_slope_deg: f.min_contact_slope_deg,
+                mean_contact_depth_m: f.mean_contact_depth,
+                sectors_seen: f.sectors_seen,
+                neighbours: f.neighbours,
+                plane_rms_m: f.plane_rms,
+            },
+        }
+    }
+}
+
 /// A ranked grasp target (thesis Sec. 3.2.6.2).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Target {
@@ -147,6 +226,9 @@ pub struct Target {
     pub input: TargetPoints,
     /// Terrain frame.
     pub terrain: TargetPoints,
+    /// Method `gtd`: the grasp pose and fit figures.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose: Option<TargetPose>,
 }
 
 /// `targets.json`.
@@ -266,6 +348,7 @@ impl MapData {
                     centroid: t.centroid_terrain.into(),
                     best: t.best_terrain.into(),
                 },
+                pose: t.pose.as_ref().map(TargetPose::from),
             })
             .collect();
         MapData {
@@ -438,12 +521,20 @@ impl MapData {
         csv
     }
 
-    /// targets.csv.
+    /// targets.csv; method `gtd` appends the input-frame pose and the three fit terms.
     pub fn targets_csv(&self) -> String {
+        let with_pose = self.targets.iter().any(|t| t.pose.is_some());
         let mut csv = String::from(
             "rank,score,members,centroid_x,centroid_y,centroid_z,best_x,best_y,best_z,\
-centroid_x_terrain,centroid_y_terrain,centroid_z_terrain,best_x_terrain,best_y_terrain,best_z_terrain\n",
+centroid_x_terrain,centroid_y_terrain,centroid_z_terrain,best_x_terrain,best_y_terrain,best_z_terrain",
         );
+        if with_pose {
+            csv.push_str(
+                ",approach_x,approach_y,approach_z,xaxis_x,xaxis_y,xaxis_z,\
+yaxis_x,yaxis_y,yaxis_z,fit_free,fit_wrap,fit_contact",
+            );
+        }
+        csv.push('\n');
         for t in &self.targets {
             let (c, b, ct, bt) = (
                 t.input.centroid,
@@ -451,11 +542,26 @@ centroid_x_terrain,centroid_y_terrain,centroid_z_terrain,best_x_terrain,best_y_t
                 t.terrain.centroid,
                 t.terrain.best,
             );
-            let _ = writeln!(
+            let _ = write!(
                 csv,
                 "{},{:.6},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
                 t.rank, t.score, t.members, c.x, c.y, c.z, b.x, b.y, b.z, ct.x, ct.y, ct.z, bt.x, bt.y, bt.z
             );
+            if with_pose {
+                match &t.pose {
+                    Some(p) => {
+                        let (a, x, y, f) =
+                            (p.input.approach, p.input.x_axis, p.input.y_axis, &p.fit);
+                        let _ = write!(
+                            csv,
+                            ",{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.4},{:.4},{:.4}",
+                            a.x, a.y, a.z, x.x, x.y, x.z, y.x, y.y, y.z, f.free, f.wrap, f.contact
+                        );
+                    }
+                    None => csv.push_str(&",".repeat(12)),
+                }
+            }
+            csv.push('\n');
         }
         csv
     }
