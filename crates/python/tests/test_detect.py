@@ -101,8 +101,12 @@ def test_input_layouts_give_the_same_detection(tmp_path, cli):
     base = gtd.detect(points).map
     # float32 input (the PCD holds float32, so the values are exact), Fortran order, a strided
     # view and a plain list all give the same map.
+    frozen = points.copy()
+    frozen.flags.writeable = False  # read in place: a read-only array is fine
     for variant in [
+        frozen,
         points.astype(np.float32),
+        points.astype(">f8"),  # big-endian: converted
         np.asfortranarray(points),
         np.hstack([points, points])[:, :3],
         points.tolist(),
