@@ -140,6 +140,14 @@ class Detection:
     def surface_cloud(self) -> npt.NDArray[np.float64]:
         """The voxelized cloud (downsampled, interpolated if on), terrain frame, (N, 3)."""
     @property
+    def curvature(self) -> Optional[np.ndarray]:
+        """Per point of ``surface_cloud`` when the curvature stage ran, else ``None``: the
+        structured array of ``curvature(...)`` (terrain-frame normals)."""
+    @property
+    def combined(self) -> npt.NDArray[np.int64]:
+        """Rows of ``map`` that passed the combined criterion (graspable, not ground, near a
+        convex peak)."""
+    @property
     def config(self) -> dict[str, Any]:
         """The effective configuration (the keys of ``gtd config``)."""
 

@@ -288,6 +288,29 @@ impl Detection {
         points_array(py, &self.detection.surface_cloud)
     }
 
+    /// Per point of `surface_cloud`, when the curvature stage ran (else `None`): the structured
+    /// array of `gtd.curvature` (points outside a `candidates` scope are unclassified, NaN).
+    #[getter]
+    fn curvature<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.detection
+            .curvature
+            .as_ref()
+            .map(|k| crate::stages::curvature_array(py, k))
+            .transpose()
+    }
+
+    /// Rows of `map` that passed the combined criterion (graspable, not ground, near a peak).
+    #[getter]
+    fn combined<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<i64>> {
+        let rows = self
+            .detection
+            .combined
+            .iter()
+            .map(|&i| i64::try_from(i).unwrap_or(i64::MAX))
+            .collect();
+        numpy::PyArray1::from_vec(py, rows)
+    }
+
     /// The effective configuration as a dict (the TOML of `gtd config`, as Python values).
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {

@@ -30,7 +30,8 @@
 //! - `Detection`: `map` (numpy structured array, the rows of `graspability_map.ply`, input
 //!   frame), `targets` (list of `Target`: rank, score, members, position / centroid in both
 //!   frames), `report` (the dict of `report.json`), `terrain_frame` (4×4, terrain → input),
-//!   `surface_cloud` (the voxelized cloud, terrain frame), `config`.
+//!   `surface_cloud` (the voxelized cloud, terrain frame), `curvature` (per surface point),
+//!   `combined` (map rows passing the combined criterion), `config`.
 //! - `read_cloud(path)`, `config(preset, gripper, **overrides)`; the stages `fit_plane`,
 //!   `voxelize` → `VoxelGrid`, `gripper_mask` (boolean array `[x, y, l]`, `l < h_add` the void
 //!   layers), `match(grid, mask, h_add, tsv)`, `curvature(points, radius)`; `GripperParams`.

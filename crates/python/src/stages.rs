@@ -553,6 +553,14 @@ pub(crate) fn curvature<'py>(
         py.detach(|| gtd_convex::compute_curvature(p, &params))
             .map_err(|e| value_error(format!("curvature: {e}")))
     })?;
+    curvature_array(py, &k)
+}
+
+/// Per-point curvature as the structured array `curvature` returns.
+pub(crate) fn curvature_array<'py>(
+    py: Python<'py>,
+    k: &[gtd_convex::PointCurvature],
+) -> PyResult<Bound<'py, PyAny>> {
     let class = |c: SurfaceClass| match c {
         SurfaceClass::ConvexPeak => CLASS_PEAK,
         SurfaceClass::NotPeak => CLASS_NOT_PEAK,

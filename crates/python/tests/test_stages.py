@@ -101,6 +101,12 @@ def test_curvature_is_the_cli_curvature_map(run):
     assert (k["class"][k["peak"]] == gtd.CLASS_PEAK).all()
     assert np.isnan(k["k1"][k["class"] == gtd.CLASS_UNCLASSIFIED]).all()
     assert run["report"]["curvature"]["peaks"] == int(k["peak"].sum())
+    # The detector's own curvature is the stage's, bit for bit.
+    np.testing.assert_array_equal(run["det"].curvature, k)
+    combined = run["det"].combined
+    assert len(combined) == run["report"]["curvature"]["combined"] > 0
+    m = run["det"].map
+    assert (m["graspability"][combined] >= 0.8).all() and not m["ground"][combined].any()
 
 
 @pytest.mark.parametrize(
