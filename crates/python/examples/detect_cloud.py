@@ -50,8 +50,9 @@ def main():
     grid = gtd.voxelize(det.surface_cloud, voxel)
     mask = gtd.gripper_mask(args.gripper, voxel, h_add=h_add)
     scores = gtd.match(grid, mask, h_add=h_add, tsv=det.config["matching"]["tsv"])
-    assert np.array_equal(scores["graspability"], m["graspability"])
-    print(f"stages alone: {grid!r}, mask {mask.shape}, {len(scores)} pivots - same scores")
+    same = len(scores) == len(m) and np.array_equal(scores["graspability"], m["graspability"])
+    print(f"stages alone: {grid!r}, mask {mask.shape}, {len(scores)} pivots, "
+          f"{'the same scores as the detector' if same else 'scores differ from the detector'}")
 
     # Terrain-frame target positions back to the input frame with the 4x4 transform.
     T = det.terrain_frame

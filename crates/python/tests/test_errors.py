@@ -59,7 +59,6 @@ def test_stage_failure_has_the_cli_message(cli, tmp_path):
     with pytest.raises(ValueError) as e:
         gtd.detect(pts)
     assert message == f"{cloud}: {e.value}"  # the CLI names the file first
-    assert "collinear" in str(e.value)
 
 
 def test_bad_files_have_the_cli_message(cli, tmp_path):

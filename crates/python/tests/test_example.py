@@ -12,4 +12,4 @@ def test_example_script_runs():
                          check=True).stdout
     assert out.startswith("Detection(120000 points, ")
     assert "target 1: G_P " in out
-    assert "same scores" in out
+    assert "stages alone: VoxelGrid(dims=" in out  # exactness of the stages: test_stages.py

@@ -4,12 +4,18 @@
 grid, the matching scores and the curvature."""
 
 import json
+import re
 
 import numpy as np
 import pytest
 
 import gtd
 from conftest import read_ply
+
+
+# The stages are compared within the thesis pipeline (SPEC.md), whose composition is the stages
+# one after the other; a build whose config has a `method` key is pinned to it.
+THESIS = {"method": "thesis"} if "method" in gtd.config() else {}
 
 
 @pytest.fixture(scope="module")
@@ -19,12 +25,15 @@ def run(cli, tmp_path_factory):
     cli("simulate", "--scene", "primitives", "--density", "6000", "-o", cloud)
     toml = cli("config", "--preset", "scenario4-prescan").stdout
     assert "downsample = true" in toml
-    (d / "config.toml").write_text(toml.replace("downsample = true", "downsample = false"))
+    toml = toml.replace("downsample = true", "downsample = false")
+    if THESIS:
+        toml = re.sub(r'(?m)^method = ".*"$', 'method = "thesis"', toml)
+    (d / "config.toml").write_text(toml)
     out = d / "out"
     cli("detect", cloud, "--config", d / "config.toml", "--frame", "terrain",
         "--export-voxels", "-o", out, "--quiet")
     points = gtd.read_cloud(cloud)
-    det = gtd.detect(points, downsample=False)
+    det = gtd.detect(points, downsample=False, **THESIS)
     return {
         "points": points,
         "det": det,
@@ -148,7 +157,7 @@ def test_match_with_counted_cells_is_the_detector_with_exclude_outside():
     xy = rng.uniform(-0.6, 0.6, size=(40000, 2))
     z = 0.15 * np.exp(-12 * (xy ** 2).sum(axis=1))
     det = gtd.detect(np.column_stack([xy, z]), model="cylindrical", exclude_outside=True,
-                     enabled=False)
+                     enabled=False, **THESIS)
     grid = gtd.voxelize(det.surface_cloud, 0.01)
     solid = gtd.gripper_mask("scar-e", 0.01, 1, model="cylindrical", exclude_outside=True)
     counted = gtd.gripper_mask("scar-e", 0.01, 1, model="cylindrical", exclude_outside=True,
