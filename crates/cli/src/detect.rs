@@ -20,7 +20,7 @@ use crate::{parse_vec3, CliError, OnOff};
 report.json, curvature_map.ply, targets.csv, targets.json; with --export-voxels voxels.csv and voxels.json; \
 with --png the rendered images; with --html view.html.\n\nMethods: `gtd` (default) fixes the thesis's method-level defects (frame never upside down, \
 ground from a local ground surface, bounded interpolation); `thesis` is the thesis's algorithm bit for bit. \
-See docs/METHOD-gtd-frame.md.\n\nExample:\n  gtd detect ../shared/data/artificial_rocks.pcd --preset scenario4-prescan -o out/"
+See docs/METHOD.md, section Method gtd.\n\nExample:\n  gtd detect ../shared/data/artificial_rocks.pcd --preset scenario4-prescan -o out/"
 )]
 pub struct DetectArgs {
     /// Input point cloud (.pcd or .ply). Omit when using --rig/--depth.

@@ -9,7 +9,7 @@
 //! score as highly as real holds. This crate replaces it in method `gtd`; the thesis's own
 //! future work (Sec. 6.2) asks for scoring in a frame that follows the local surface.
 //!
-//! # The model (docs/METHOD-gtd-scoring.md has the derivation)
+//! # The model (docs/METHOD.md, "Method `gtd`", "Scoring and gripper fit", has the derivation)
 //! For a pivot p:
 //! 1. **Local frame.** PCA of the points within the finger reach L_GM/2 = Ø_FJ/2 + L_F + L_S
 //!    gives the gripper-scale normal n (oriented to the sky, `up`), the approach axis. The axis passes through p's

@@ -100,12 +100,22 @@ fn assert_same_up_to(a: &Detection, b: &Detection, motion: impl Fn(DVec3) -> DVe
             ta.score,
             tb.score
         );
+        // The best voxel is the member nearest the centroid among those tied at the best G_P
+        // (gtd-grasp): a tie broken by rounding may pick a neighbouring voxel.
         let moved = motion(ta.best_input);
+        let voxel = a.grid.voxel_size();
         assert!(
-            (moved - tb.best_input).length() < 1e-6 * (1.0 + moved.length()),
+            (moved - tb.best_input).length() <= 1.8 * voxel + 1e-6 * (1.0 + moved.length()),
             "target {} at {moved} vs {}",
             ta.rank,
             tb.best_input
+        );
+        let moved = motion(ta.centroid_input);
+        assert!(
+            (moved - tb.centroid_input).length() <= voxel,
+            "target {} centred at {moved} vs {}",
+            ta.rank,
+            tb.centroid_input
         );
     }
     // The frames agree up to the motion.

@@ -92,7 +92,7 @@ pub struct FrameReport {
     pub lower_envelope: Option<EnvelopeReport>,
 }
 
-/// The figures the cloud kind was decided on (docs/METHOD-gtd-frame.md, "Frame").
+/// The figures the cloud kind was decided on (docs/METHOD.md, "Method `gtd`", "Frame").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct KindEvidenceReport {
     /// Distance viewpoint → centroid over the in-plane RMS radius.
