@@ -1,8 +1,8 @@
 //! `gtd.detect`, `gtd.read_cloud`, `gtd.config` and the `Detection` / `Target` classes.
 
 use glam::DVec3;
-use gtd_report::{MapFrame, Report, RunInfo};
 use gtd_pipeline::{Config, Pipeline};
+use gtd_report::{MapFrame, Report, RunInfo};
 use numpy::PyArray2;
 use pyo3::exceptions::PyOSError;
 use pyo3::prelude::*;
