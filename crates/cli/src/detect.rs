@@ -80,7 +80,7 @@ pub struct DetectArgs {
     /// reports why in report.json.
     #[arg(long, value_enum, value_name = "KIND")]
     pub cloud_kind: Option<CloudKindName>,
-    /// Method gtd: voxels at most this far above the local ground surface are ground [m]
+    /// Method gtd: voxels at most this far above the local ground surface are ground, in metres
     /// (default: a third of the gripper's closing height, 0.03 m for SCAR-E).
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub ground_clearance: Option<f64>,

@@ -115,9 +115,9 @@ pub enum MatchError {
          voxels (build the mask at the grid's voxel size)"
     )]
     VoxelSizeMismatch {
-        /// The mask's voxel size [m].
+        /// The mask's voxel size \[m\].
         mask_voxel_size: f64,
-        /// The grid's voxel size [m].
+        /// The grid's voxel size \[m\].
         grid_voxel_size: f64,
     },
     /// The mask has more cells than a `u32` SSV can count.

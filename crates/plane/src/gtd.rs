@@ -33,7 +33,7 @@ pub const INSIDE_SLAB_FRACTION: f64 = 0.01;
 /// Below this sine of the origin's elevation over the plane (seen from the centroid) the origin
 /// lies nearly in the plane: a world frame (as [`crate::VIEWPOINT_CONDITION_MIN`]).
 pub const GRAZING_ELEVATION: f64 = 0.1;
-/// Above this 99th-percentile angle [deg] between the directions from the origin to the points
+/// Above this 99th-percentile angle \[deg\] between the directions from the origin to the points
 /// and their mean direction, the points surround the origin instead of lying in a sensor's field
 /// of view: a world frame. The five sensor clouds of the reference data measure 27–42°.
 pub const MAX_VIEW_CONE_DEG: f64 = 75.0;
@@ -87,7 +87,7 @@ pub struct KindEvidence {
     /// Fraction of the points lying beyond the viewpoint along the normal.
     pub fraction_beyond: f64,
     /// 99th percentile of the angle between each point's direction from the viewpoint and the
-    /// mean direction [deg]: small for a sensor's field of view, near or above 90° when the
+    /// mean direction \[deg\]: small for a sensor's field of view, near or above 90° when the
     /// points surround the viewpoint.
     pub view_cone_deg: f64,
     /// |up·n| of the up hint and the regression-plane normal.
@@ -515,7 +515,7 @@ pub struct EnvelopePlane {
     pub kept_fraction: f64,
     /// Iterations run.
     pub iterations: usize,
-    /// Angle between it and the least-squares plane of all points [rad].
+    /// Angle between it and the least-squares plane of all points \[rad\].
     pub tilt_from_least_squares_rad: f64,
 }
 
