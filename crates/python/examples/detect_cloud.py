@@ -46,7 +46,7 @@ def main():
 
     # The same scores from the stages alone, on the detector's own terrain-frame surface.
     voxel = det.config["grid"]["voxel_size"]
-    h_add = det.config["matching"]["h_add"]
+    h_add = det.config["gripper"]["h_add"]
     grid = gtd.voxelize(det.surface_cloud, voxel)
     mask = gtd.gripper_mask(args.gripper, voxel, h_add=h_add)
     scores = gtd.match(grid, mask, h_add=h_add, tsv=det.config["matching"]["tsv"])

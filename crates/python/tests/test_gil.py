@@ -1,10 +1,9 @@
 """The GIL is released while the detector runs.
 
 Two checks: (1) while one thread detects, another thread keeps running Python code (this holds
-on any core count); (2) the check the issue asks for: two threads detecting in parallel take
-less than twice one. (2) runs in a subprocess with RAYON_NUM_THREADS=1, so that one detection
-uses one core and two can overlap; it needs 2 cores, repeats the measurement and compares
-medians with a generous margin (with the GIL held the ratio would be about 2.0)."""
+on any core count); (2) a detecting thread and a Python thread in parallel take clearly less
+than the two one after the other (a subprocess with RAYON_NUM_THREADS=1, so that a detection
+uses one core; median of three, generous margin; with the GIL held the ratio would be 1.0)."""
 
 import os
 import subprocess
@@ -58,36 +57,45 @@ SCRIPT = textwrap.dedent(
     from test_gil import bumpy_cloud
     points = bumpy_cloud()
     gtd.detect(points)  # warm-up
-    def once():
+    def detect():
         gtd.detect(points)
-    singles, pairs, parallelism = [], [], []
-    for _ in range(5):
-        t = time.perf_counter(); once(); singles.append(time.perf_counter() - t)
-        threads = [threading.Thread(target=once) for _ in range(2)]
-        c, t = time.process_time(), time.perf_counter()
+    t = time.perf_counter(); detect(); d = time.perf_counter() - t
+    # Pure-Python work of about the same length: it needs the GIL all the time.
+    def python_work(n):
+        s = 0
+        for i in range(n):
+            s += i * i
+        return s
+    n = 200_000
+    t = time.perf_counter(); python_work(n); per = (time.perf_counter() - t) / n
+    n = int(d / per)
+    ratios = []
+    for _ in range(3):
+        t = time.perf_counter(); detect(); single_detect = time.perf_counter() - t
+        t = time.perf_counter(); python_work(n); single_python = time.perf_counter() - t
+        threads = [threading.Thread(target=detect), threading.Thread(target=python_work, args=(n,))]
+        t = time.perf_counter()
         for th in threads: th.start()
         for th in threads: th.join()
-        pairs.append(time.perf_counter() - t)
-        parallelism.append((time.process_time() - c) / pairs[-1])
-    print(statistics.median(singles), statistics.median(pairs), statistics.median(parallelism))
+        ratios.append((time.perf_counter() - t) / (single_detect + single_python))
+    print(statistics.median(ratios))
     """
 )
 
 
 def test_two_threads_take_less_than_twice_one():
+    # One thread detects (one core: RAYON_NUM_THREADS=1), the other runs Python code of the same
+    # length. With the GIL released during detection they overlap: the pair takes about half
+    # the sum of the two alone; with the GIL held, the whole sum. (Two detecting threads would
+    # not show it: with one rayon worker both queue on it, with two each already fills both
+    # cores.)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     if (cores or 1) < 2:
-        pytest.skip(f"needs 2 cores to run two detections at once, this machine has {cores}")
+        pytest.skip(f"needs 2 cores to overlap two threads, this machine has {cores}")
     env = {**os.environ, "RAYON_NUM_THREADS": "1"}
     script = SCRIPT.format(tests=os.path.dirname(os.path.abspath(__file__)))
     out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
                          text=True, check=True).stdout
-    single, pair, cpus = map(float, out.split())
-    measured = f"two threads {pair:.3f} s, one {single:.3f} s, {cpus:.2f} CPUs busy during the pair"
-    if pair >= 1.7 * single and cpus < 1.2 and not os.environ.get("CI"):
-        # The OS never ran two of this process's threads at once (an overloaded machine; Linux
-        # autogroup scheduling gives a busy session's process a fixed share): nothing to measure.
-        # test_other_threads_run_during_detection still checks the GIL; CI always asserts.
-        pytest.skip(f"the machine gave this process less than 2 cores: {measured}")
-    # Released GIL: about 1.0 on two idle cores; held: about 2.0. Margin for a busy machine.
-    assert pair < 1.7 * single, measured
+    ratio = float(out.split()[0])
+    # Released: about 0.5 on two idle cores; held: about 1.0. Margin for a busy machine.
+    assert ratio < 0.8, f"the pair took {ratio:.2f} of the two runs' sum"

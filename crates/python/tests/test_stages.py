@@ -87,7 +87,9 @@ def test_match_is_the_cli_graspability_map(run):
     assert len(scores) == len(ply) > 0
     for f in ["i", "j", "k", "ssv", "gsv"]:
         np.testing.assert_array_equal(scores[f], ply[f].astype(scores[f].dtype), err_msg=f)
-    for f in ["x", "y", "z", "graspability", "g_raw"]:
+    for f in ["x", "y", "z"]:
+        np.testing.assert_array_equal(scores[f], ply[f], err_msg=f)
+    for f in ["graspability", "g_raw"]:
         np.testing.assert_array_equal(scores[f].astype(np.float32), ply[f], err_msg=f)
     # and the detector's own map holds the same scores
     det_map = run["det"].map
@@ -99,11 +101,12 @@ def test_curvature_is_the_cli_curvature_map(run):
     k = gtd.curvature(cloud, radius=0.09)
     ply = run["curvature"]
     assert len(k) == len(ply) == len(cloud)
-    np.testing.assert_array_equal(cloud.astype(np.float32), np.column_stack([ply["x"], ply["y"], ply["z"]]))
+    np.testing.assert_array_equal(cloud, np.column_stack([ply["x"], ply["y"], ply["z"]]))
     for f in ["k1", "k2", "nx", "ny", "nz"]:
         np.testing.assert_array_equal(k[f].astype(np.float32), ply[f], err_msg=f)  # NaN == NaN here
-    blue = (ply["red"] == 0) & (ply["green"] == 0) & (ply["blue"] == 255)
-    green = (ply["red"] == 0) & (ply["green"] == 100) & (ply["blue"] == 0)
+    # gtd-render's one palette: convex peaks blue (30, 90, 220), combined points green (0, 100, 30).
+    blue = (ply["red"] == 30) & (ply["green"] == 90) & (ply["blue"] == 220)
+    green = (ply["red"] == 0) & (ply["green"] == 100) & (ply["blue"] == 30)
     assert blue.sum() > 0
     assert k["peak"][blue].all()                      # blue: a convex peak
     assert (blue | green)[k["peak"]].all()            # a peak is blue unless drawn as combined
