@@ -113,6 +113,15 @@ class Target:
     @property
     def map_index(self) -> int:
         """Row of ``Detection.map`` holding the best voxel."""
+    @property
+    def approach(self) -> Optional[Vec3]:
+        """Method gtd: approach direction, input frame (unit, into free space); None in thesis."""
+    @property
+    def x_axis(self) -> Optional[Vec3]:
+        """Method gtd: first axis of the right-handed grasp frame (x, y, approach), input frame."""
+    @property
+    def y_axis(self) -> Optional[Vec3]:
+        """Method gtd: second axis of the grasp frame, input frame."""
     def as_dict(self) -> dict[str, Any]:
         """The target as a plain dict."""
 

@@ -129,6 +129,13 @@ pub struct Target {
     centroid_terrain: (f64, f64, f64),
     /// Row of `Detection.map` of the best voxel.
     map_index: usize,
+    /// Method `gtd`: approach direction, input frame (unit, out of the surface into free space,
+    /// along which the gripper closes); `None` in method `thesis`.
+    approach: Option<(f64, f64, f64)>,
+    /// Method `gtd`: first axis of the right-handed grasp frame (x, y, approach), input frame.
+    x_axis: Option<(f64, f64, f64)>,
+    /// Method `gtd`: second axis of the grasp frame, input frame.
+    y_axis: Option<(f64, f64, f64)>,
 }
 
 fn tuple3(v: DVec3) -> (f64, f64, f64) {
@@ -164,6 +171,7 @@ impl Target {
                 self.map_index,
             ) && (o.position_terrain, o.centroid_terrain)
                 == (self.position_terrain, self.centroid_terrain)
+                && (o.approach, o.x_axis, o.y_axis) == (self.approach, self.x_axis, self.y_axis)
         })
     }
 
@@ -178,6 +186,9 @@ impl Target {
         d.set_item("position_terrain", self.position_terrain)?;
         d.set_item("centroid_terrain", self.centroid_terrain)?;
         d.set_item("map_index", self.map_index)?;
+        d.set_item("approach", self.approach)?;
+        d.set_item("x_axis", self.x_axis)?;
+        d.set_item("y_axis", self.y_axis)?;
         Ok(d)
     }
 }
@@ -246,6 +257,9 @@ impl Detection {
                 position_terrain: tuple3(t.best_terrain),
                 centroid_terrain: tuple3(t.centroid_terrain),
                 map_index: t.best_pivot,
+                approach: t.pose.as_ref().map(|p| tuple3(p.input.approach)),
+                x_axis: t.pose.as_ref().map(|p| tuple3(p.input.x_axis)),
+                y_axis: t.pose.as_ref().map(|p| tuple3(p.input.y_axis)),
             })
             .collect()
     }

@@ -18,8 +18,11 @@ def assert_same_as_cli(det, out_dir):
     m = det.map
     assert m.dtype.names == tuple(MAP_FIELDS)
     assert len(m) == len(ply) > 0
-    # The PLY stores coordinates and scores as float32: the Python map rounds to the same bits.
-    for f in ["x", "y", "z", "graspability", "g_raw"]:
+    # The PLY stores coordinates as double (exact) and scores as float32 (the Python map rounds
+    # to the same bits).
+    for f in ["x", "y", "z"]:
+        np.testing.assert_array_equal(m[f], ply[f], err_msg=f)
+    for f in ["graspability", "g_raw"]:
         np.testing.assert_array_equal(m[f].astype(np.float32), ply[f], err_msg=f)
     for f in ["ssv", "gsv", "i", "j", "k"]:
         np.testing.assert_array_equal(m[f], ply[f].astype(m[f].dtype), err_msg=f)
@@ -38,6 +41,13 @@ def assert_same_as_cli(det, out_dir):
             assert ours == (theirs["x"], theirs["y"], theirs["z"])
         row = m[t.map_index]
         assert row["graspability"] == t.score
+        if "pose" in c:
+            # Method gtd: the approach pose of targets.json, input frame.
+            p = c["pose"]["input"]
+            for ours, key in [(t.approach, "approach"), (t.x_axis, "x_axis"), (t.y_axis, "y_axis")]:
+                assert ours == (p[key]["x"], p[key]["y"], p[key]["z"])
+            a, x, y = (np.array(v) for v in (t.approach, t.x_axis, t.y_axis))
+            assert abs(np.dot(np.cross(x, y), a) - 1.0) < 1e-9  # right-handed, orthonormal
 
     report = det.report
     cli_report = json.loads((out_dir / "report.json").read_text())
