@@ -4,22 +4,17 @@
 
 use glam::DVec3;
 use gtd_ground::{GroundParams, GroundSurface};
+use gtd_test_support::SplitMix64;
 use proptest::prelude::*;
 
 /// A 2 m × 2 m jittered lattice at 1 cm with height `f(x, y)`.
 fn sample(seed: u64, f: impl Fn(f64, f64) -> f64) -> Vec<DVec3> {
-    let mut state = seed | 1;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = SplitMix64::new(seed);
     let mut points = Vec::new();
     for i in 0..200 {
         for j in 0..200 {
-            let x = f64::from(i) * 0.01 + (next() - 0.5) * 0.008;
-            let y = f64::from(j) * 0.01 + (next() - 0.5) * 0.008;
+            let x = f64::from(i) * 0.01 + (rng.uniform() - 0.5) * 0.008;
+            let y = f64::from(j) * 0.01 + (rng.uniform() - 0.5) * 0.008;
             points.push(DVec3::new(x, y, f(x, y)));
         }
     }

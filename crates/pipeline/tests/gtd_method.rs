@@ -7,18 +7,6 @@ use glam::{DMat3, DVec3};
 use gtd_pipeline::{preset, Config, Detection, Method, Pipeline};
 use proptest::prelude::*;
 
-/// xorshift64*, for reproducible clouds.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// A dome (x, y, radius, height scale).
 type Dome = (f64, f64, f64, f64);
 
@@ -33,13 +21,13 @@ fn dome_height(x: f64, y: f64, d: &Dome) -> f64 {
 /// quantised to 2⁻²⁰ m so that translations by whole millimetres and survey offsets are exact.
 fn field(seed: u64, w: f64, h: f64, floor: impl Fn(f64, f64) -> f64, domes: &[Dome]) -> Vec<DVec3> {
     let q = |v: f64| (v * f64::from(1u32 << 20)).round() / f64::from(1u32 << 20);
-    let mut rng = Rng(seed | 1);
+    let mut rng = gtd_test_support::SplitMix64::new(seed);
     let (nx, ny) = ((w / 0.01) as usize, (h / 0.01) as usize);
     let mut points = Vec::with_capacity(nx * ny);
     for i in 0..nx {
         for j in 0..ny {
-            let x = (i as f64 + rng.next()) * 0.01;
-            let y = (j as f64 + rng.next()) * 0.01;
+            let x = (i as f64 + rng.uniform()) * 0.01;
+            let y = (j as f64 + rng.uniform()) * 0.01;
             let top = domes
                 .iter()
                 .map(|d| dome_height(x, y, d))
@@ -47,7 +35,7 @@ fn field(seed: u64, w: f64, h: f64, floor: impl Fn(f64, f64) -> f64, domes: &[Do
             points.push(DVec3::new(
                 q(x),
                 q(y),
-                q(floor(x, y) + top + 0.0005 * rng.next()),
+                q(floor(x, y) + top + 0.0005 * rng.uniform()),
             ));
         }
     }

@@ -152,17 +152,6 @@ fn evidence(local: &[DVec3], plane: &Plane, viewpoint: DVec3, up: DVec3) -> Kind
     let distance = to_centroid.length();
     let radius = ((plane.eigenvalues[1] + plane.eigenvalues[2]) / local.len() as f64).sqrt();
     let offset = to_centroid.dot(n);
-    let beyond = local
-        .iter()
-        .filter(|&&p| {
-            let b = (p - viewpoint).dot(n);
-            if offset < 0.0 {
-                b > 0.0
-            } else {
-                b < 0.0
-            }
-        })
-        .count();
     let directions = local
         .iter()
         .filter_map(|&p| (p - viewpoint).try_normalize())
@@ -189,7 +178,7 @@ fn evidence(local: &[DVec3], plane: &Plane, viewpoint: DVec3, up: DVec3) -> Kind
         } else {
             0.0
         },
-        fraction_beyond: beyond as f64 / local.len() as f64,
+        fraction_beyond: crate::fraction_beyond(local, viewpoint, n, offset),
         view_cone_deg,
         up_alignment: (up.normalize_or_zero().dot(n)).abs(),
     }

@@ -508,20 +508,8 @@ pub fn terrain_frame(
     let distance = to_centroid.length();
 
     let viewpoint_offset = to_centroid.dot(normal);
-    // Points farther from the plane than the viewpoint, on the viewpoint's side of it.
-    let points_beyond = points
-        .iter()
-        .filter(|&&p| {
-            let beyond = (p - policy.viewpoint).dot(normal);
-            // The viewpoint lies on the −viewpoint_offset side of the centroid.
-            if viewpoint_offset < 0.0 {
-                beyond > 0.0
-            } else {
-                beyond < 0.0
-            }
-        })
-        .count();
-    let fraction_beyond_viewpoint = points_beyond as f64 / points.len() as f64;
+    let fraction_beyond_viewpoint =
+        fraction_beyond(points, policy.viewpoint, normal, viewpoint_offset);
     let viewpoint_well_conditioned = distance > 0.0
         && distance.is_finite()
         && (viewpoint_offset / distance).abs() >= VIEWPOINT_CONDITION_MIN
@@ -589,6 +577,29 @@ pub fn terrain_frame(
         envelope: None,
     };
     Ok((frame, diagnostics))
+}
+
+/// Fraction of `points` farther from the plane (normal `normal`) than `viewpoint`, on the
+/// viewpoint's side of it; `offset` is (centroid − viewpoint)·normal, so the viewpoint lies on
+/// the −offset side of the centroid. 0 for a sensor's own cloud.
+pub(crate) fn fraction_beyond(
+    points: &[DVec3],
+    viewpoint: DVec3,
+    normal: DVec3,
+    offset: f64,
+) -> f64 {
+    let beyond = points
+        .iter()
+        .filter(|&&p| {
+            let b = (p - viewpoint).dot(normal);
+            if offset < 0.0 {
+                b > 0.0
+            } else {
+                b < 0.0
+            }
+        })
+        .count();
+    beyond as f64 / points.len() as f64
 }
 
 pub(crate) fn validate_policy(policy: &OrientationPolicy) -> Result<(), PlaneError> {

@@ -344,19 +344,13 @@ proptest! {
         seed in 1u64..10_000,
         t in (-1000i32..1000, -1000i32..1000, 0i32..40),
     ) {
-        let mut state = seed | 1;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = gtd_test_support::SplitMix64::new(seed);
         let q = |v: f64| (v * 1048576.0).round() / 1048576.0;
         let points: Vec<DVec3> = (0..2000)
             .map(|_| {
-                let (x, y) = (next() * 2.0, next() * 1.3);
+                let (x, y) = (rng.uniform() * 2.0, rng.uniform() * 1.3);
                 let rock = (0.04 - (x - 0.6).powi(2) - (y - 0.5).powi(2)).max(0.0).sqrt();
-                DVec3::new(q(x), q(y), q(rock + 0.002 * next()))
+                DVec3::new(q(x), q(y), q(rock + 0.002 * rng.uniform()))
             })
             .collect();
         let policy = gtd_plane::GtdFramePolicy::default();
