@@ -197,6 +197,7 @@ fn picture(d: &Detection) -> Result<Vec<u8>, String> {
             rank: t.rank,
             terrain: t.best_terrain,
             score: t.score,
+            approach: t.pose.map(|p| p.terrain.approach),
         })
         .collect();
     let image = gtd_render::render_top(

@@ -1,8 +1,10 @@
-//! A uniform 3-D grid for fixed-radius neighbour queries: points sorted by cell, a map from cell
-//! to its run. Queries visit the cells in a fixed order and the points of a cell in input order,
-//! so every sum over a neighbourhood is computed in the same order on every run.
-
-use std::collections::HashMap;
+//! A uniform 3-D grid for fixed-radius neighbour queries: points sorted by cell, an index from
+//! cell to its run. Queries visit the cells in a fixed order and the points of a cell in sorted
+//! order, so every sum over a neighbourhood is computed in the same order on every run.
+//!
+//! The index is a dense array over the cells' bounding box when that box is small (a terrain
+//! patch: a few cells per point), else the sorted cell keys searched by bisection (hostile or
+//! very sparse extents cannot make it allocate more than the points do).
 
 use glam::DVec3;
 
@@ -13,16 +15,42 @@ const MAX_CELL_INDEX: f64 = 1e15;
 /// Cells per query radius: 2 visits 5³ cells of half the radius, a third less volume than 3³
 /// cells of the full radius.
 const CELLS_PER_RADIUS: i64 = 2;
+/// The dense index may have this many cells per point (plus [`DENSE_MIN_CELLS`]).
+const DENSE_CELLS_PER_POINT: usize = 8;
+/// Cells a dense index may always have.
+const DENSE_MIN_CELLS: usize = 1 << 16;
+/// Marks an empty cell of the dense index.
+const EMPTY: u32 = u32::MAX;
+
+/// The points of one cell: a range of `sorted` and their bounding box.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    start: usize,
+    end: usize,
+    lo: DVec3,
+    hi: DVec3,
+}
+
+#[derive(Debug, Clone)]
+enum CellIndex {
+    /// Run number per cell of the box `origin + [0, dims)`, x fastest.
+    Dense {
+        origin: [i64; 3],
+        dims: [i64; 3],
+        cells: Vec<u32>,
+    },
+    /// The run's cell keys, ascending (runs are in key order).
+    Sparse { keys: Vec<[i64; 3]> },
+}
 
 #[derive(Debug, Clone)]
 pub(crate) struct NeighbourGrid {
     cell: f64,
     /// Points sorted by cell key.
     sorted: Vec<DVec3>,
-    /// Cell key → range in `sorted`.
-    runs: HashMap<[i64; 3], (usize, usize)>,
-    /// Cell key → bounding box (min, max) of its points.
-    boxes: HashMap<[i64; 3], (DVec3, DVec3)>,
+    /// One run per occupied cell, in key order.
+    runs: Vec<Run>,
+    index: CellIndex,
 }
 
 fn key(p: DVec3, cell: f64) -> Option<[i64; 3]> {
@@ -60,8 +88,8 @@ impl NeighbourGrid {
                 .then(ia.cmp(ib))
         });
         let mut sorted = Vec::with_capacity(points.len());
-        let mut runs = HashMap::new();
-        let mut boxes = HashMap::new();
+        let mut runs = Vec::new();
+        let mut keys = Vec::new();
         let mut start = 0;
         let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
         for (n, (k, i)) in keyed.iter().enumerate() {
@@ -72,18 +100,80 @@ impl NeighbourGrid {
             }
             let next = keyed.get(n + 1).map(|(k2, _)| k2);
             if next != Some(k) {
-                runs.insert(*k, (start, n + 1));
-                boxes.insert(*k, (lo, hi));
+                runs.push(Run {
+                    start,
+                    end: n + 1,
+                    lo,
+                    hi,
+                });
+                keys.push(*k);
                 start = n + 1;
                 (lo, hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
             }
         }
+        let index = Self::dense_index(&keys, points.len()).unwrap_or(CellIndex::Sparse { keys });
         Ok(Self {
             cell: radius,
             sorted,
             runs,
-            boxes,
+            index,
         })
+    }
+
+    /// The dense index, when the keys' bounding box has few enough cells.
+    fn dense_index(keys: &[[i64; 3]], points: usize) -> Option<CellIndex> {
+        let first = keys.first()?;
+        let (mut lo, mut hi) = (*first, *first);
+        for k in keys {
+            for a in 0..3 {
+                lo[a] = lo[a].min(k[a]);
+                hi[a] = hi[a].max(k[a]);
+            }
+        }
+        let budget = points
+            .saturating_mul(DENSE_CELLS_PER_POINT)
+            .saturating_add(DENSE_MIN_CELLS);
+        let dims = [hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1];
+        let total = dims.iter().try_fold(1usize, |acc, d| {
+            acc.checked_mul(usize::try_from(*d).ok()?)
+                .filter(|t| *t <= budget)
+        })?;
+        let mut cells = vec![EMPTY; total];
+        for (run, k) in keys.iter().enumerate() {
+            let id = (k[0] - lo[0]) + dims[0] * ((k[1] - lo[1]) + dims[1] * (k[2] - lo[2]));
+            let slot = cells.get_mut(usize::try_from(id).ok()?)?;
+            *slot = u32::try_from(run).ok()?;
+        }
+        Some(CellIndex::Dense {
+            origin: lo,
+            dims,
+            cells,
+        })
+    }
+
+    /// The run of the cell `k`, if it holds points.
+    #[inline]
+    fn run(&self, k: [i64; 3]) -> Option<&Run> {
+        match &self.index {
+            CellIndex::Dense {
+                origin,
+                dims,
+                cells,
+            } => {
+                let (x, y, z) = (k[0] - origin[0], k[1] - origin[1], k[2] - origin[2]);
+                if x < 0 || y < 0 || z < 0 || x >= dims[0] || y >= dims[1] || z >= dims[2] {
+                    return None;
+                }
+                let id = usize::try_from(x + dims[0] * (y + dims[1] * z)).ok()?;
+                match cells.get(id) {
+                    Some(&r) if r != EMPTY => self.runs.get(r as usize),
+                    _ => None,
+                }
+            }
+            CellIndex::Sparse { keys } => {
+                keys.binary_search(&k).ok().and_then(|r| self.runs.get(r))
+            }
+        }
     }
 
     /// A lower bound of `(q − origin)·direction` over every point q within `radius` of
@@ -104,12 +194,11 @@ impl NeighbourGrid {
         for dz in -reach..=reach {
             for dy in -reach..=reach {
                 for dx in -reach..=reach {
-                    let cell = [k[0] + dx, k[1] + dy, k[2] + dz];
-                    let Some(&(lo, hi)) = self.boxes.get(&cell) else {
+                    let Some(run) = self.run([k[0] + dx, k[1] + dy, k[2] + dz]) else {
                         continue;
                     };
-                    let a = lo * direction;
-                    let b = hi * direction;
+                    let a = run.lo * direction;
+                    let b = run.hi * direction;
                     bound = bound.min(a.min(b).element_sum() - offset);
                 }
             }
@@ -128,11 +217,10 @@ impl NeighbourGrid {
         for dz in -reach..=reach {
             for dy in -reach..=reach {
                 for dx in -reach..=reach {
-                    let cell = [k[0] + dx, k[1] + dy, k[2] + dz];
-                    let Some(&(a, b)) = self.runs.get(&cell) else {
+                    let Some(run) = self.run([k[0] + dx, k[1] + dy, k[2] + dz]) else {
                         continue;
                     };
-                    for p in self.sorted.get(a..b).unwrap_or(&[]) {
+                    for p in self.sorted.get(run.start..run.end).unwrap_or(&[]) {
                         if (*p - centre).length_squared() <= r2 {
                             f(*p);
                         }
@@ -183,6 +271,35 @@ mod tests {
         let mut lowest = f64::INFINITY;
         grid.for_each_within(c, 0.4, |p| lowest = lowest.min((p - o).dot(n)));
         assert!(bound <= lowest && bound.is_finite());
+    }
+
+    #[test]
+    fn sparse_and_dense_indexes_agree() {
+        // Two clusters 10⁹ cells apart force the sparse index; each cluster alone is dense.
+        let cluster: Vec<DVec3> = (0..400)
+            .map(|i| {
+                let f = i as f64;
+                DVec3::new((f * 0.37).sin(), (f * 0.11).cos(), (f * 0.07).sin() * 0.5)
+            })
+            .collect();
+        let far = DVec3::new(1e8, -3e8, 2e7);
+        let mut both = cluster.clone();
+        both.extend(cluster.iter().map(|p| *p + far));
+        let dense = NeighbourGrid::new(&cluster, 0.3).unwrap();
+        let sparse = NeighbourGrid::new(&both, 0.3).unwrap();
+        assert!(matches!(dense.index, CellIndex::Dense { .. }));
+        assert!(matches!(sparse.index, CellIndex::Sparse { .. }));
+        for c in [DVec3::ZERO, DVec3::new(0.5, -0.2, 0.1)] {
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            dense.for_each_within(c, 0.3, |p| a.push(p));
+            sparse.for_each_within(c, 0.3, |p| b.push(p));
+            assert_eq!(a, b);
+            let n = DVec3::new(0.3, -0.2, 0.9).normalize();
+            assert_eq!(
+                dense.lower_bound_along(c, 0.3, c, n),
+                sparse.lower_bound_along(c, 0.3, c, n)
+            );
+        }
     }
 
     #[test]

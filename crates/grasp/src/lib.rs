@@ -32,7 +32,9 @@
 //!      air. A dome on flat ground is met before the ground for
 //!      R ≥ R_min = (R_os + k·D_os)/(1 + k), k = (R_os − R_B)/(H_c − D_os) (SCAR-E 0.071 m).
 //! 4. **G_P** = free · min over sectors (wrap · contact) ∈ [0, 1]: the gripper must close all
-//!    around. Sectors with fewer than half their rings measured (the edge of the data) score 0.
+//!    around. A sector with fewer than half its rings measured is *unseen* (the far side of a
+//!    rock seen by one sensor, the edge of the data) and does not constrain the score; with fewer
+//!    than `min_seen_sectors` (default half of them) seen, G_P = 0.
 //!
 //! A plane scores 0 at any tilt and any sub-voxel position (no drop); nothing depends on voxel
 //! layers. The [`GraspPose`] is the local frame: approach = n (out of the surface into free
@@ -75,8 +77,8 @@ mod params;
 mod score;
 
 pub use params::{
-    GraspParams, CONTACT_SLOPE_RAMP_DEG, DEFAULT_SECTORS, MAX_RINGS, MIN_CONTACT_SLOPE_DEG,
-    RINGS_PER_OPEN_RADIUS,
+    GraspParams, CONTACT_SLOPE_RAMP_DEG, DEFAULT_MIN_SEEN_SECTORS, DEFAULT_SECTORS, MAX_RINGS,
+    MIN_CONTACT_SLOPE_DEG, RINGS_PER_OPEN_RADIUS,
 };
 pub use score::{smoothstep, GraspFit, GraspPose, GraspScore, GraspScorer, MIN_NORMAL_POINTS};
 

@@ -7,6 +7,10 @@ use crate::GraspError;
 
 /// Number of angular sectors around the approach axis (30° each).
 pub const DEFAULT_SECTORS: usize = 12;
+/// Sectors that must be seen (measured over at least half their outer rings) for a pivot to
+/// score at all: half of [`DEFAULT_SECTORS`]. Unseen sectors — the far side of a rock seen by one
+/// sensor, the edge of the data — do not constrain the score; too few seen ones give G_P = 0.
+pub const DEFAULT_MIN_SEEN_SECTORS: usize = DEFAULT_SECTORS / 2;
 /// Rings per open spine radius: the radial resolution of the height profile is R_os / 32.
 pub const RINGS_PER_OPEN_RADIUS: f64 = 32.0;
 /// Most rings a profile may have (bounds the per-pivot allocation).
@@ -68,6 +72,8 @@ pub struct GraspParams {
     pub ring_width: f64,
     /// Angular sectors of the height profile.
     pub sectors: usize,
+    /// Fewest seen sectors for a nonzero score (1 ..= `sectors`); unseen sectors are neutral.
+    pub min_seen_sectors: usize,
     /// The sky direction: local normals are oriented to its side (terrain frame +z).
     pub up: DVec3,
 }
@@ -120,6 +126,7 @@ impl GraspParams {
             contact_slope_ramp: CONTACT_SLOPE_RAMP_DEG.to_radians(),
             ring_width: (open_radius / RINGS_PER_OPEN_RADIUS).max(spacing_m / 2.0),
             sectors: DEFAULT_SECTORS,
+            min_seen_sectors: DEFAULT_MIN_SEEN_SECTORS,
             up: DVec3::Z,
         };
         params.validate()?;
@@ -128,7 +135,7 @@ impl GraspParams {
 
     /// Checks the geometry: finite positive lengths, a spine path that runs inwards and
     /// downwards (R_B < R_os, D_os < H_c), a palm inside the open radius, a wrap depth no
-    /// deeper than the closing depth, 4 … 360 sectors, 4 … [`MAX_RINGS`] rings, a finite nonzero
+    /// deeper than the closing depth, 4 … 360 sectors, 1 … `sectors` seen sectors, 4 … [`MAX_RINGS`] rings, a finite nonzero
     /// `up`.
     ///
     /// # Errors
@@ -159,6 +166,15 @@ impl GraspParams {
             return Err(GraspError::Parameter {
                 name: "sectors",
                 reason: format!("must be in 4 ..= 360, got {}", self.sectors),
+            });
+        }
+        if !(1..=self.sectors).contains(&self.min_seen_sectors) {
+            return Err(GraspError::Parameter {
+                name: "min_seen_sectors",
+                reason: format!(
+                    "must be in 1 ..= sectors ({}), got {}",
+                    self.sectors, self.min_seen_sectors
+                ),
             });
         }
         if !(self.up.is_finite() && self.up.length() > 1e-12) {

@@ -45,9 +45,11 @@ impl GraspPose {
 
 /// The figures a score was computed from (lengths in metres, in the local frame).
 ///
-/// A pivot rejected by the exact shortcut (no point of its neighbourhood can lie L_S/2 below
-/// the palm, so G_P = 0 without the profile) has `sectors_seen = 0`, `neighbours = 0`, the
-/// terms 0 and `min_drop` = an upper bound of its deepest drop.
+/// Two exact shortcuts give G_P = 0 without the sector profile, and then only some figures:
+/// * *no drop* — no point of the neighbourhood can lie L_S/2 below the palm: `sectors_seen = 0`,
+///   `neighbours = 0`, the terms 0 and `min_drop` = an upper bound of its deepest drop;
+/// * *not free* — a point of the normal's neighbourhood already rises 2·D_os above the palm
+///   within R_os: `free = 0`, `clearance` = that rise (a lower bound), the rest as above.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GraspFit {
     /// Free-volume term in [0, 1]: 1 when nothing rises above the palm within R_os.
@@ -100,7 +102,8 @@ pub struct GraspScore {
 }
 
 impl GraspScore {
-    const NONE: GraspScore = GraspScore {
+    /// No score: G_P 0, no pose (too few points for a normal, or a pivot not scored).
+    pub const NONE: GraspScore = GraspScore {
         graspability: 0.0,
         pose: None,
         fit: GraspFit::NONE,
@@ -148,12 +151,47 @@ impl GraspScorer {
     /// Scores every pivot, in parallel; the result is in pivot order and does not depend on the
     /// number of threads.
     pub fn score_all(&self, pivots: &[DVec3]) -> Vec<GraspScore> {
-        pivots.par_iter().map(|p| self.score(*p)).collect()
+        pivots
+            .par_iter()
+            .map_init(Scratch::default, |scratch, p| {
+                self.score_with(*p, scratch, true)
+            })
+            .collect()
+    }
+
+    /// As [`GraspScorer::score_all`], but the pivots with `skip[i]` set are not scored and get
+    /// [`GraspScore::NONE`] (method `gtd` skips the ground: nothing within a third of the
+    /// closing height above the ground can be closed around). `skip` shorter than `pivots`
+    /// skips nothing beyond its end.
+    pub fn score_all_except(&self, pivots: &[DVec3], skip: &[bool]) -> Vec<GraspScore> {
+        pivots
+            .par_iter()
+            .enumerate()
+            .map_init(Scratch::default, |scratch, (i, p)| {
+                if skip.get(i).copied().unwrap_or(false) {
+                    GraspScore::NONE
+                } else {
+                    self.score_with(*p, scratch, true)
+                }
+            })
+            .collect()
     }
 
     /// Scores one pivot (a position on or within a voxel of the measured surface).
     pub fn score(&self, pivot: DVec3) -> GraspScore {
+        self.score_with(pivot, &mut Scratch::default(), true)
+    }
+
+    /// As [`GraspScorer::score`] without the two exact shortcuts (see [`GraspFit`]): every
+    /// figure is computed. The reference the shortcuts are tested against; G_P is the same.
+    pub fn score_exhaustive(&self, pivot: DVec3) -> GraspScore {
+        self.score_with(pivot, &mut Scratch::default(), false)
+    }
+
+    fn score_with(&self, pivot: DVec3, scratch: &mut Scratch, shortcuts: bool) -> GraspScore {
         let p = &self.params;
+        let Scratch { near, top, depth } = scratch;
+        near.clear();
         if !pivot.is_finite() {
             return GraspScore::NONE;
         }
@@ -161,7 +199,6 @@ impl GraspScorer {
         let mut n_pts = 0usize;
         let mut sum = DVec3::ZERO;
         let mut outer = [[0.0f64; 3]; 3];
-        let mut near = Vec::new();
         self.grid.for_each_within(pivot, p.normal_radius, |q| {
             near.push(q);
             let d = q - pivot;
@@ -210,19 +247,42 @@ impl GraspScorer {
         };
 
         // 2. The palm height h0: the highest of the normal's points within Ø_P/4 of the axis.
+        //    The same points bound the clearance from below (those of them that the profile
+        //    below gathers too: within R_os of the axis and the query radius of the origin).
         let core_radius = p.palm_radius / 2.0;
         let core2 = core_radius * core_radius;
-        let core = near.iter().fold(f64::NEG_INFINITY, |m, q| {
+        let open2 = p.open_radius * p.open_radius;
+        let query2 = p.query_radius() * p.query_radius();
+        let (mut core, mut rise) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for q in near.iter() {
             let v = *q - origin;
             let h = v.dot(normal);
-            if (v - h * normal).length_squared() <= core2 {
-                m.max(h)
-            } else {
-                m
+            let r2 = (v - h * normal).length_squared();
+            if r2 <= core2 {
+                core = core.max(h);
             }
-        });
+            if r2 <= open2 && v.length_squared() <= query2 {
+                rise = rise.max(h);
+            }
+        }
         let h0 = if core.is_finite() { core } else { 0.0 };
         let plane_rms = eig[0].max(0.0).sqrt();
+
+        // Exact shortcut: surface already 2·D_os above the palm makes the free term 0.
+        if shortcuts && rise - h0 >= 2.0 * p.free_tolerance {
+            return GraspScore {
+                graspability: 0.0,
+                pose: Some(GraspPose {
+                    position: origin + h0 * normal,
+                    ..pose
+                }),
+                fit: GraspFit {
+                    clearance: rise - h0,
+                    plane_rms,
+                    ..GraspFit::NONE
+                },
+            };
+        }
 
         // Exact shortcut: when no point of the neighbourhood can lie more than L_S/2 below the
         // palm (a bound from the grid cells' boxes), every sector's wrap term is 0, so G_P = 0
@@ -230,7 +290,7 @@ impl GraspScorer {
         let lowest = self
             .grid
             .lower_bound_along(origin, p.query_radius(), origin, normal);
-        if h0 - lowest <= p.wrap_depth / 2.0 {
+        if shortcuts && h0 - lowest <= p.wrap_depth / 2.0 {
             return GraspScore {
                 graspability: 0.0,
                 pose: Some(GraspPose {
@@ -248,10 +308,10 @@ impl GraspScorer {
         // 3. Sector × ring upper envelope of the height above the local plane.
         let rings = p.rings();
         let sectors = p.sectors;
-        let mut top = vec![f64::NEG_INFINITY; sectors * rings];
+        top.clear();
+        top.resize(sectors * rings, f64::NEG_INFINITY);
         let mut neighbours = 0usize;
         let sector_scale = sectors as f64 / 4.0;
-        let open2 = p.open_radius * p.open_radius;
         self.grid.for_each_within(origin, p.query_radius(), |q| {
             neighbours += 1;
             let v = q - origin;
@@ -286,7 +346,8 @@ impl GraspScorer {
         let (mut drop_min, mut slope_min) = (f64::INFINITY, f64::INFINITY);
         let (mut depth_sum, mut depth_n) = (0.0, 0usize);
         let mut seen = 0usize;
-        let mut depth = vec![0.0f64; rings];
+        depth.clear();
+        depth.resize(rings, 0.0);
         for sector in 0..sectors {
             let row = top.get(sector * rings..(sector + 1) * rings).unwrap_or(&[]);
             // Rings beyond the last measured one, when the surface had already dropped by the
@@ -303,15 +364,11 @@ impl GraspScorer {
                 .count()
                 + fell_away.map_or(0, |j| rings - 1 - j);
             if 2 * measured < rings - first_outer {
-                worst = 0.0;
-                wrap_min = 0.0;
-                contact_min = 0.0;
-                drop_min = drop_min.min(0.0);
-                slope_min = slope_min.min(0.0);
+                // Unseen (occluded or beyond the data): neutral, counted below.
                 continue;
             }
             seen += 1;
-            fill_profile(row, h0, &mut depth);
+            fill_profile(row, h0, depth);
             if let Some(j) = fell_away {
                 let last_depth = depth.get(j).copied().unwrap_or(0.0);
                 let q2 = p.query_radius().powi(2);
@@ -326,9 +383,9 @@ impl GraspScorer {
                 .filter(|t| t.is_finite())
                 .fold(f64::NEG_INFINITY, |a, t| a.max(h0 - *t));
             let wrap = smoothstep(p.wrap_depth / 2.0, p.wrap_depth, drop);
-            let (contact, slope) = match contact_ring(p, &depth) {
+            let (contact, slope) = match contact_ring(p, depth) {
                 Some(j) => {
-                    let alpha = contact_slope(&depth, j, window, p.ring_width);
+                    let alpha = contact_slope(depth, j, window, p.ring_width);
                     depth_sum += depth.get(j).copied().unwrap_or(0.0);
                     depth_n += 1;
                     (
@@ -347,6 +404,11 @@ impl GraspScorer {
             contact_min = contact_min.min(contact);
             drop_min = drop_min.min(drop);
             slope_min = slope_min.min(slope);
+        }
+        if seen < p.min_seen_sectors {
+            worst = 0.0;
+            wrap_min = wrap_min.min(0.0);
+            contact_min = contact_min.min(0.0);
         }
         let graspability = (free * worst).clamp(0.0, 1.0);
         GraspScore {
@@ -377,6 +439,14 @@ impl GraspScorer {
             },
         }
     }
+}
+
+/// Per-thread buffers reused across pivots (the result never depends on their history).
+#[derive(Debug, Default)]
+struct Scratch {
+    near: Vec<DVec3>,
+    top: Vec<f64>,
+    depth: Vec<f64>,
 }
 
 /// A monotone stand-in for the polar angle, in [0, 4): the "diamond angle" (position along the

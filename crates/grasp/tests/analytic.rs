@@ -174,3 +174,37 @@ fn gripper_fit_bounds_hold_for_every_preset() {
         assert!(worst < 0.3, "{name}: plane max G_P {worst}");
     }
 }
+
+/// A dome seen from one side (the far quarter missing, as one sensor sees a rock) is still
+/// graspable at the top: unseen sectors do not constrain. With three quarters missing too few
+/// sectors are seen and G_P = 0. Skipped pivots get no score.
+#[test]
+fn unseen_sectors_are_neutral_until_too_few_are_seen() {
+    let full = height_field(dome(0.15, 0.0, 0.0), 0.35, CS, 0.0005, 3);
+    let top = DVec3::new(0.0, 0.0, 0.15);
+    let p = params("scar-e", CS);
+    let quarter: Vec<DVec3> = full
+        .iter()
+        .copied()
+        .filter(|q| !(q.x > 0.02 && q.y > 0.02))
+        .collect();
+    let one_side = GraspScorer::new(&quarter, p).unwrap().score(top);
+    assert!(one_side.graspability > 0.8, "{:?}", one_side.fit);
+    assert!(one_side.fit.sectors_seen < p.sectors, "{:?}", one_side.fit);
+    let sliver: Vec<DVec3> = full
+        .iter()
+        .copied()
+        .filter(|q| q.x < 0.02 && q.y < 0.02)
+        .collect();
+    let little = GraspScorer::new(&sliver, p).unwrap().score(top);
+    assert!(
+        little.fit.sectors_seen < p.min_seen_sectors,
+        "{:?}",
+        little.fit
+    );
+    assert_eq!(little.graspability, 0.0);
+    let scorer = GraspScorer::new(&full, p).unwrap();
+    let both = scorer.score_all_except(&[top, top], &[true, false]);
+    assert_eq!(both[0], gtd_grasp::GraspScore::NONE);
+    assert_eq!(both[1], scorer.score(top));
+}

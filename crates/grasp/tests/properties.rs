@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{height_field, params, voxel_pivots};
+use common::{dome, height_field, params, voxel_pivots};
 use glam::DVec3;
 use gtd_grasp::GraspScorer;
 use proptest::prelude::*;
@@ -57,6 +57,30 @@ proptest! {
             }
             prop_assert!((s.graspability - m.graspability).abs() < 1e-6,
                 "{} vs {} after shifting by {shift}", s.graspability, m.graspability);
+        }
+    }
+
+    /// The exact shortcuts (no drop possible; surface already 2·D_os above the palm) give the
+    /// same G_P as the full evaluation, on bumps, domes and their feet, for every gripper.
+    #[test]
+    fn shortcuts_give_the_exhaustive_score(
+        a in prop::collection::vec((-0.2f64..0.2, -0.2f64..0.2, 0.0f64..0.2, 0.02f64..0.15), 1..4),
+        r in 0.04f64..0.2, gripper in 0usize..3, seed in 0u64..1000,
+    ) {
+        let bumps = a.clone();
+        let cap = dome(r, 0.0, 0.0);
+        let f = move |x: f64, y: f64| {
+            cap(x, y) + bumps.iter().map(|(bx, by, h, w)| h * (-((x - bx).powi(2) + (y - by).powi(2)) / (w * w)).exp()).sum::<f64>()
+        };
+        let points = height_field(f, 0.35, CS, 0.001, seed);
+        let name = ["scar-e", "hubrobo", "limbero"][gripper];
+        let scorer = GraspScorer::new(&points, params(name, CS)).unwrap();
+        let pivots = voxel_pivots(&points, CS, |v| v.truncate().length() < 0.25);
+        for pivot in pivots.into_iter().step_by(5) {
+            let fast = scorer.score(pivot);
+            let full = scorer.score_exhaustive(pivot);
+            prop_assert_eq!(fast.graspability, full.graspability, "{} at {}", name, pivot);
+            prop_assert_eq!(fast.pose, full.pose);
         }
     }
 }

@@ -404,24 +404,7 @@ impl Pipeline {
             .map_err(stage_failed("matching"))?;
         clock.lap("matching");
 
-        // Method `gtd`: score the pivots against the measured surface (gtd-grasp), not the
-        // voxel layers; interpolated surface is not measured and counts as unseen.
-        let grasp = match (c.method, self.grasp) {
-            (Method::Gtd, Some(params)) => {
-                let scorer =
-                    GraspScorer::new(&terrain_cloud, params).map_err(stage_failed("grasp"))?;
-                let pivots: Vec<DVec3> = scores.iter().map(|s| grid.centre(s.index)).collect();
-                let grasp = scorer.score_all(&pivots);
-                for (s, g) in scores.iter_mut().zip(&grasp) {
-                    s.graspability = g.graspability;
-                }
-                clock.lap("grasp");
-                grasp
-            }
-            _ => Vec::new(),
-        };
-
-        let (ground, ground_surface) = match c.method {
+        let (ground, ground_surface): (Vec<bool>, _) = match c.method {
             Method::Thesis => (
                 scores
                     .iter()
@@ -448,6 +431,25 @@ impl Pipeline {
                 (flags, Some(surface))
             }
         };
+        clock.lap("ground");
+        // Method `gtd`: score the pivots against the measured surface (gtd-grasp), not the
+        // voxel layers; interpolated surface is not measured and counts as unseen.
+        let grasp = match (c.method, self.grasp) {
+            (Method::Gtd, Some(params)) => {
+                let scorer =
+                    GraspScorer::new(&terrain_cloud, params).map_err(stage_failed("grasp"))?;
+                let pivots: Vec<DVec3> = scores.iter().map(|s| grid.centre(s.index)).collect();
+                // Ground pivots are not scored: G_P 0 (docs/METHOD.md, "Scoring and gripper fit").
+                let grasp = scorer.score_all_except(&pivots, &ground);
+                for (s, g) in scores.iter_mut().zip(&grasp) {
+                    s.graspability = g.graspability;
+                }
+                clock.lap("grasp");
+                grasp
+            }
+            _ => Vec::new(),
+        };
+
         let interpolated = match (c.method, interp_spacing) {
             (Method::Gtd, Some(_)) => {
                 interpolated_only(&grid, &scores, &terrain_cloud, c.grid.cell_budget)?
@@ -477,7 +479,7 @@ impl Pipeline {
             targets: Vec::new(),
             timings: Vec::new(),
         };
-        clock.lap("ground");
+        clock.lap("flags");
 
         if c.curvature.enabled {
             self.targets(&mut detection, &mut clock)?;

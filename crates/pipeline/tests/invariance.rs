@@ -206,7 +206,8 @@ fn flat_ground_is_flagged_and_domes_score() {
             "interpolate",
             "voxelize",
             "matching",
-            "ground"
+            "ground",
+            "flags"
         ]
     );
 }

@@ -102,6 +102,7 @@ fn main() {
             rank: k + 1,
             terrain: DVec3::new(cx, cy, h),
             score: 1.0 - 0.02 * k as f64,
+            approach: Some(DVec3::Z),
         })
         .collect();
     targets.truncate(9);

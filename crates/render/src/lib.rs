@@ -78,6 +78,9 @@ pub struct TargetMark {
     pub terrain: DVec3,
     /// Score shown in the viewer's target list (e.g. the best voxel's G_P).
     pub score: f64,
+    /// Approach direction of the grasp pose (terrain frame, unit, out of the surface), drawn as
+    /// an arrow pointing down along it onto the target; `None`: no arrow (method `thesis`).
+    pub approach: Option<DVec3>,
 }
 
 /// Which map to draw.

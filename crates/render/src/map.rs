@@ -388,6 +388,37 @@ fn draw_scale_bar(image: &mut Image, layout: &Layout) {
     );
 }
 
+/// Length of a target's approach arrow in the terrain (a gripper's reach).
+const APPROACH_ARROW_M: f64 = 0.12;
+
+/// The approach arrow: from `tail` (above the surface) to the target at `tip`, black on a white
+/// outline, with a head at the tip; nothing when it projects to under two pixels (seen from
+/// straight above, an approach along +z is a point and the ring marks it).
+fn draw_arrow(image: &mut Image, layout: &Layout, tail: (f64, f64), tip: (f64, f64)) {
+    let fs = f64::from(layout.font_scale);
+    let (dx, dy) = (tip.0 - tail.0, tip.1 - tail.1);
+    let length = (dx * dx + dy * dy).sqrt();
+    if !(length >= 2.0 && length.is_finite()) {
+        return;
+    }
+    let (ux, uy) = (dx / length, dy / length);
+    // Stop at the marker's ring so the rank stays readable.
+    let end = (tip.0 - ux * 5.0 * fs, tip.1 - uy * 5.0 * fs);
+    let head = 4.0 * fs;
+    let wings = [(-uy, ux), (uy, -ux)].map(|(nx, ny)| {
+        (
+            end.0 - ux * head * 1.5 + nx * head,
+            end.1 - uy * head * 1.5 + ny * head,
+        )
+    });
+    for (width, colour) in [(3.0 * fs, WHITE), (fs, BLACK)] {
+        image.line(tail, end, width, colour);
+        for w in wings {
+            image.line(w, end, width, colour);
+        }
+    }
+}
+
 /// A target marker: a black-and-white ring with the rank in a white box beside it.
 fn draw_marker(image: &mut Image, layout: &Layout, cx: f64, cy: f64, text: &str) {
     let fs = f64::from(layout.font_scale);
@@ -462,6 +493,10 @@ fn render(
     for target in order {
         let (u, v, _) = view.project(target.terrain);
         let (x, y) = layout.to_pixel(u, v);
+        if let Some(approach) = target.approach.filter(|a| a.is_finite()) {
+            let (au, av, _) = view.project(target.terrain + approach * APPROACH_ARROW_M);
+            draw_arrow(&mut image, &layout, layout.to_pixel(au, av), (x, y));
+        }
         draw_marker(&mut image, &layout, x, y, &target.rank.to_string());
     }
     draw_legend(&mut image, &layout, kind, !targets.is_empty());
@@ -490,7 +525,12 @@ fn render(
 ///         curvature_class: 0,
 ///     })
 ///     .collect();
-/// let target = TargetMark { rank: 1, terrain: DVec3::new(0.05, 0.05, 0.0), score: 0.9 };
+/// let target = TargetMark {
+///     rank: 1,
+///     terrain: DVec3::new(0.05, 0.05, 0.0),
+///     score: 0.9,
+///     approach: Some(DVec3::Z),
+/// };
 /// let image = render_top(&points, 0.01, &[target], MapKind::Graspability, 400)?;
 /// assert_eq!(image.width.max(image.height), 400);
 /// assert_eq!(image.rgb.len(), (image.width * image.height * 3) as usize);
@@ -674,11 +714,37 @@ mod tests {
     }
 
     #[test]
+    fn approach_arrows_are_drawn_in_the_oblique_view_only_when_they_show() {
+        let mark = |approach| TargetMark {
+            rank: 1,
+            terrain: DVec3::new(0.5, 0.25, 0.0),
+            score: 1.0,
+            approach,
+        };
+        let render = |t: TargetMark| {
+            render_oblique(&ramp(), 0.01, &[t], MapKind::Graspability, 800).unwrap()
+        };
+        let black = |image: &Image| {
+            (0..image.height)
+                .flat_map(|y| (0..image.width).map(move |x| (x, y)))
+                .filter(|&(x, y)| image.pixel(x, y) == Some(BLACK))
+                .count()
+        };
+        let without = black(&render(mark(None)));
+        let tilted = black(&render(mark(Some(DVec3::new(0.6, 0.0, 0.8)))));
+        assert!(tilted > without + 20, "{tilted} vs {without}");
+        // Seen from straight above, an approach along +z is a point: no arrow.
+        let top = |t| render_top(&ramp(), 0.01, &[t], MapKind::Graspability, 800).unwrap();
+        assert_eq!(black(&top(mark(Some(DVec3::Z)))), black(&top(mark(None))));
+    }
+
+    #[test]
     fn targets_are_marked() {
         let target = TargetMark {
             rank: 7,
             terrain: DVec3::new(0.5, 0.25, 0.0),
             score: 0.95,
+            approach: None,
         };
         let with = render_top(&ramp(), 0.01, &[target], MapKind::Graspability, 800).unwrap();
         let without = render_top(&ramp(), 0.01, &[], MapKind::Graspability, 800).unwrap();
@@ -754,6 +820,7 @@ mod tests {
             rank: 1,
             terrain: DVec3::NAN,
             score: 0.0,
+            approach: None,
         };
         assert!(render_top(&p, 0.01, &[t], MapKind::Curvature, 800).is_err());
     }

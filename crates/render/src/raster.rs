@@ -83,6 +83,17 @@ impl Image {
         });
     }
 
+    /// Draws the segment from (`x0`, `y0`) to (`x1`, `y1`) with round caps, `width` pixels wide.
+    pub fn line(&mut self, from: (f64, f64), to: (f64, f64), width: f64, colour: [u8; 3]) {
+        let (dx, dy) = (to.0 - from.0, to.1 - from.1);
+        // One disc per half pixel of length; bounded for hostile coordinates by the clip below.
+        let steps = ((dx * dx + dy * dy).sqrt() * 2.0).ceil().clamp(1.0, 1e5) as usize;
+        for s in 0..=steps {
+            let t = s as f64 / steps as f64;
+            self.fill_disc(from.0 + t * dx, from.1 + t * dy, width / 2.0, colour);
+        }
+    }
+
     /// Draws the ring between radii `inner` and `outer` around (`cx`, `cy`).
     pub fn ring(&mut self, cx: f64, cy: f64, inner: f64, outer: f64, colour: [u8; 3]) {
         let inner_sq = inner * inner;

@@ -296,6 +296,29 @@
     };
   }
 
+  // The approach arrow: from 12 cm out along the approach direction down onto the target
+  // (the gripper moves along -approach to close), white outline, black or magenta core.
+  function drawArrow(m, target, tip, selected) {
+    var a = target.approach, len = 0.12;
+    var tail = project(m, target.x + len * a[0] - centre0[0], target.y + len * a[1] - centre0[1],
+      target.z + len * a[2] - centre0[2]);
+    var dx = tip[0] - tail[0], dy = tip[1] - tail[1], l = Math.sqrt(dx * dx + dy * dy);
+    if (!(l >= 2)) return;
+    var ux = dx / l, uy = dy / l, ex = tip[0] - ux * 9, ey = tip[1] - uy * 9, h = 6;
+    var passes = [[5, '#fff'], [2, selected ? '#e0218a' : '#000']];
+    for (var p = 0; p < passes.length; p++) {
+      octx.lineWidth = passes[p][0];
+      octx.strokeStyle = passes[p][1];
+      octx.beginPath();
+      octx.moveTo(tail[0], tail[1]);
+      octx.lineTo(ex, ey);
+      octx.moveTo(ex - ux * h * 1.5 - uy * h, ey - uy * h * 1.5 + ux * h);
+      octx.lineTo(ex, ey);
+      octx.lineTo(ex - ux * h * 1.5 + uy * h, ey - uy * h * 1.5 - ux * h);
+      octx.stroke();
+    }
+  }
+
   function drawOverlay() {
     octx.clearRect(0, 0, overlay.width, overlay.height);
     var m = rotation();
@@ -305,6 +328,7 @@
       var target = meta.targets[t];
       var s = project(m, target.x - centre0[0], target.y - centre0[1], target.z - centre0[2]);
       var selected = t === state.selected;
+      if (target.approach) drawArrow(m, target, s, selected);
       octx.lineWidth = selected ? 4 : 2;
       octx.strokeStyle = '#fff';
       octx.beginPath();

@@ -126,7 +126,12 @@ fn fill(template: &str, value: impl Fn(&str) -> Option<String>) -> String {
 ///         curvature_class: 0,
 ///     })
 ///     .collect();
-/// let target = TargetMark { rank: 1, terrain: DVec3::new(0.09, 0.0, 0.0), score: 0.9 };
+/// let target = TargetMark {
+///     rank: 1,
+///     terrain: DVec3::new(0.09, 0.0, 0.0),
+///     score: 0.9,
+///     approach: Some(DVec3::Z),
+/// };
 /// let html = viewer_html(&points, &[target], "demo <map>");
 /// assert!(html.contains("demo &lt;map&gt;"));
 /// assert!(html.contains("\"count\":10"));
@@ -190,6 +195,7 @@ pub fn viewer_html(points: &[ViewerPoint], targets: &[TargetMark], title: &str) 
                 "y": t.terrain.y,
                 "z": t.terrain.z,
                 "score": if t.score.is_finite() { t.score } else { 0.0 },
+                "approach": t.approach.filter(|a| a.is_finite()).map(|a| [a.x, a.y, a.z]),
             }))
             .collect::<Vec<_>>(),
         "classes": GRASPABILITY_CLASSES
@@ -310,6 +316,7 @@ mod tests {
             rank: 1,
             terrain: DVec3::ZERO,
             score: 0.5,
+            approach: None,
         };
         let html = viewer_html(
             &grid(3),

@@ -49,6 +49,7 @@ fn scene() -> (Vec<MapPoint>, Vec<TargetMark>) {
         rank: 1,
         terrain: DVec3::new(0.0, 0.0, 0.2),
         score: 1.0,
+        approach: Some(DVec3::new(0.6, 0.0, 0.8)),
     }];
     (points, targets)
 }

@@ -55,6 +55,7 @@ pub fn target_marks(data: &MapData) -> Vec<TargetMark> {
             rank: t.rank,
             terrain: t.terrain.best.into(),
             score: t.score,
+            approach: t.pose.as_ref().map(|p| p.terrain.approach.into()),
         })
         .collect()
 }
