@@ -223,7 +223,9 @@ pub enum Criterion {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum CurvatureScope {
-    /// Every point of the voxelized surface: the complete Curvature Map.
+    /// Every point of the voxelized surface: the complete Curvature Map. Method `gtd`: every
+    /// point above the ground (within the ground clearance a point is flagged ground, never a
+    /// target; it is left unevaluated).
     #[default]
     All,
     /// Only points within the peak distance of a graspable, non-ground pivot: the targets and

@@ -611,28 +611,40 @@ impl Pipeline {
             .map(|(&g, &i)| g || i)
             .collect();
         let distance = c.curvature.peak_distance.unwrap_or(1.5 * cs);
-        let curvature = match c.curvature.scope {
-            CurvatureScope::All => gtd_convex::compute_curvature(&d.surface_cloud, &params),
-            CurvatureScope::Candidates => {
+        let evaluate_at = |queries: Vec<usize>| {
+            let at = gtd_convex::compute_curvature_at(&d.surface_cloud, &queries, &params)?;
+            let mut full = vec![NOT_EVALUATED; d.surface_cloud.len()];
+            for (q, k) in queries.iter().zip(at) {
+                if let Some(slot) = full.get_mut(*q) {
+                    *slot = k;
+                }
+            }
+            Ok(full)
+        };
+        let curvature = match (c.curvature.scope, &d.ground_surface) {
+            // Method `gtd`: the ground is flagged and never holds a target; its points are not
+            // evaluated (on a rock field most of the surface).
+            (CurvatureScope::All, Some(ground)) => {
+                let clearance = c.ground_clearance()?;
+                let above: Vec<usize> = d
+                    .surface_cloud
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, p)| ground.height_above(**p) > clearance)
+                    .map(|(i, _)| i)
+                    .collect();
+                evaluate_at(above)
+            }
+            (CurvatureScope::All, None) => gtd_convex::compute_curvature(&d.surface_cloud, &params),
+            (CurvatureScope::Candidates, _) => {
                 // A peak farther than `distance` from every graspable pivot cannot combine:
                 // evaluate only the surface near those pivots.
                 let graspable: Vec<DVec3> = (0..gp.len())
                     .filter(|&i| gp[i] >= threshold && !excluded[i])
                     .map(|i| pivots[i])
                     .collect();
-                gtd_convex::points_near(&d.surface_cloud, &graspable, distance).and_then(
-                    |queries| {
-                        let at =
-                            gtd_convex::compute_curvature_at(&d.surface_cloud, &queries, &params)?;
-                        let mut full = vec![NOT_EVALUATED; d.surface_cloud.len()];
-                        for (q, k) in queries.iter().zip(at) {
-                            if let Some(slot) = full.get_mut(*q) {
-                                *slot = k;
-                            }
-                        }
-                        Ok(full)
-                    },
-                )
+                gtd_convex::points_near(&d.surface_cloud, &graspable, distance)
+                    .and_then(evaluate_at)
             }
         }
         .map_err(stage_failed("curvature"))?;
