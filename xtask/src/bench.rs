@@ -15,8 +15,11 @@ use serde_json::{json, Value};
 use crate::data_dir;
 
 /// The benchmark cases: name, what it is.
-pub const CASES: [(&str, &str); 6] = [
+pub const CASES: [(&str, &str); 9] = [
     ("rocks-prescan", "artificial_rocks.pcd, scenario4-prescan (1 cm, no interpolation), with convex stage"),
+    ("rocks-interp", "artificial_rocks.pcd, scenario4-prescan + interpolation, with convex stage (issue 19 goal <= 50 ms)"),
+    ("rocks-interp-thesis", "artificial_rocks.pcd, as rocks-interp in method thesis"),
+    ("holds-hubrobo-2mm", "leaning_bouldering_holds.pcd, HubRobo gripper, 2 mm voxels, with convex stage (goal <= 20 ms)"),
     ("rocks-interp-noconvex", "artificial_rocks.pcd, scenario4-prescan + interpolation, without convex stage"),
     ("primitives-scenario1", "primitive_shapes_scan.pcd, scenario1 (5 mm, interpolation), with convex stage"),
     ("synthetic-1.2M", "synthetic 1.2 M-point rock field (3 m x 4 m), 1 cm, scenario4-prescan, no convex stage"),
@@ -122,6 +125,28 @@ fn runner(case: &str) -> Result<Option<(Runner, Value)>, String> {
                 pipeline_runner(preset("scenario4-prescan")?, cloud)?,
                 json!({"points": n}),
             )
+        }
+        "rocks-interp" | "rocks-interp-thesis" => {
+            let Some(cloud) = read_cloud("artificial_rocks.pcd")? else {
+                return Ok(None);
+            };
+            let mut c = preset("scenario4-prescan")?;
+            c.preprocess.interpolate = true;
+            if case == "rocks-interp-thesis" {
+                c.method = gtd_pipeline::Method::Thesis;
+            }
+            let n = cloud.len();
+            (pipeline_runner(c, cloud)?, json!({"points": n}))
+        }
+        "holds-hubrobo-2mm" => {
+            let Some(cloud) = read_cloud("leaning_bouldering_holds.pcd")? else {
+                return Ok(None);
+            };
+            let mut c = preset("scenario4-prescan")?;
+            c.gripper.preset = "hubrobo".to_string();
+            c.grid.voxel_size = 0.002;
+            let n = cloud.len();
+            (pipeline_runner(c, cloud)?, json!({"points": n}))
         }
         "rocks-interp-noconvex" => {
             let Some(cloud) = read_cloud("artificial_rocks.pcd")? else {
