@@ -3,9 +3,9 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::eigen::symmetric_eigen3;
 use crate::grid::Grid;
 use crate::{validate_points, ConvexError};
+use gtd_eigen::symmetric_eigen3;
 
 /// Unknowns of the quadric h = a·u² + b·u·v + c·v² + d·u + e·v + f.
 const QUADRIC_UNKNOWNS: usize = 6;

@@ -49,7 +49,6 @@
 //! ```
 
 mod curvature;
-mod eigen;
 mod grid;
 mod targets;
 

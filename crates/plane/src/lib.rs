@@ -197,7 +197,9 @@ pub fn fit_plane(points: &[DVec3]) -> Result<Plane, PlaneError> {
             }
         }
     }
-    let (values, vectors) = symmetric_eigen_3x3(scatter);
+    // Cyclic Jacobi (gtd-eigen): eigenvectors accurate to machine precision relative to the
+    // largest eigenvalue, also for the near-zero smallest eigenvalue of a flat cloud.
+    let gtd_eigen::SymmetricEigen3 { values, vectors } = gtd_eigen::symmetric_eigen3(scatter);
     let scale_sq = scale * scale;
     let eigenvalues = values.map(|v| (v * scale_sq).max(0.0));
     if eigenvalues.iter().any(|v| !v.is_finite()) {
@@ -261,69 +263,16 @@ fn canonical_sign(v: DVec3) -> DVec3 {
     }
 }
 
-/// Eigen-decomposition of a symmetric 3×3 matrix by cyclic Jacobi rotations.
-///
-/// Returns the eigenvalues ascending and the matching unit eigenvectors. Jacobi is chosen over
-/// the analytic (trigonometric) method because its eigenvectors stay accurate to machine
-/// precision relative to the largest eigenvalue, also for the near-zero smallest eigenvalue
-/// of a flat cloud.
-fn symmetric_eigen_3x3(matrix: [[f64; 3]; 3]) -> ([f64; 3], [DVec3; 3]) {
-    let mut a = matrix;
-    // Columns of v are the eigenvector estimates.
-    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-    const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
-    for _sweep in 0..64 {
-        let off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
-        let diag = a[0][0] * a[0][0] + a[1][1] * a[1][1] + a[2][2] * a[2][2];
-        // Converged when the off-diagonal part is negligible at f64 precision.
-        if off == 0.0 || off <= diag * 1e-36 {
-            break;
-        }
-        for &(p, q) in &PAIRS {
-            let apq = a[p][q];
-            if apq == 0.0 {
-                continue;
-            }
-            let theta = (a[q][q] - a[p][p]) / (2.0 * apq);
-            // Smaller root of t² + 2θt − 1 = 0 (rotation angle ≤ π/4); guard θ² overflow.
-            let t = if theta.abs() > 1e150 {
-                0.5 / theta
-            } else {
-                theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
-            };
-            let c = 1.0 / (t * t + 1.0).sqrt();
-            let s = t * c;
-            // A ← Jᵀ A J with J the rotation in the (p, q) plane.
-            for row in &mut a {
-                let akp = row[p];
-                let akq = row[q];
-                row[p] = c * akp - s * akq;
-                row[q] = s * akp + c * akq;
-            }
-            let (row_p, row_q) = (a[p], a[q]);
-            for (k, (&apk, &aqk)) in row_p.iter().zip(row_q.iter()).enumerate() {
-                a[p][k] = c * apk - s * aqk;
-                a[q][k] = s * apk + c * aqk;
-            }
-            a[p][q] = 0.0;
-            a[q][p] = 0.0;
-            for row in &mut v {
-                let vp = row[p];
-                let vq = row[q];
-                row[p] = c * vp - s * vq;
-                row[q] = s * vp + c * vq;
-            }
-        }
-    }
-    let mut order = [0_usize, 1, 2];
-    order.sort_by(|&i, &j| a[i][i].total_cmp(&a[j][j]));
-    let values = order.map(|i| a[i][i]);
-    let vectors = order.map(|i| DVec3::new(v[0][i], v[1][i], v[2][i]));
-    (values, vectors)
-}
-
 /// Which rule [`terrain_frame`] uses to orient z_T.
+///
+/// The one type for this choice: the detector's config (`orientation.mode`) uses it directly.
+/// With the `serde` feature it (de)serializes as `auto`, `viewpoint` or `up`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "lowercase")
+)]
 pub enum OrientationMode {
     /// docs/METHOD.md default: the viewpoint rule of Eq. 2-16, falling back to the up hint when it is
     /// ill-conditioned — typical for pre-scanned maps in a world frame whose origin lies on the
@@ -335,6 +284,7 @@ pub enum OrientationMode {
     /// Always the viewpoint rule of Eq. 2-16, however ill-conditioned.
     Viewpoint,
     /// Always the up hint: z_T = ±n_T with z_T·up > 0.
+    #[cfg_attr(feature = "serde", serde(rename = "up"))]
     UpHint,
 }
 
@@ -627,26 +577,6 @@ pub(crate) fn validate_policy(policy: &OrientationPolicy) -> Result<(), PlaneErr
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn jacobi_diagonalises_known_matrix() {
-        let m = [[4.0, 1.0, 2.0], [1.0, 3.0, 0.5], [2.0, 0.5, 1.0]];
-        let (values, vectors) = symmetric_eigen_3x3(m);
-        assert!(values[0] <= values[1] && values[1] <= values[2]);
-        let mat = DMat3::from_cols_array_2d(&m); // symmetric: row/column order irrelevant
-        for (value, vector) in values.iter().zip(vectors.iter()) {
-            assert!((mat * *vector - *vector * *value).length() < 1e-12);
-            assert!((vector.length() - 1.0).abs() < 1e-12);
-        }
-        let trace: f64 = values.iter().sum();
-        assert!((trace - 8.0).abs() < 1e-12);
-    }
-
-    #[test]
-    fn jacobi_handles_diagonal_and_repeated_eigenvalues() {
-        let (values, _) = symmetric_eigen_3x3([[2.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 2.0]]);
-        assert_eq!(values, [1.0, 2.0, 2.0]);
-    }
 
     #[test]
     fn errors_name_the_fault() {
