@@ -15,7 +15,7 @@ use gtd_io::{
     PcdWriteOptions, PlyFormat, PlyTable, Viewpoint,
 };
 use gtd_merge::{MountedCamera, Rig};
-use gtd_pipeline::{GripperParamsConfig, MaskModelName};
+use gtd_pipeline::{GripperParamsConfig, MaskModel};
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 
@@ -357,8 +357,9 @@ fn config(dir: &Path) -> Result<()> {
         opening_spine_depth: g.opening_spine_depth,
         grasp_height: g.grasp_height,
     });
-    c.gripper.model = MaskModelName::Cylindrical;
-    c.gripper.exclude_outside = true;
+    c.gripper.model = MaskModel::Cylindrical {
+        exclude_outside: true,
+    };
     c.grid.voxel_size = 0.02;
     c.preprocess.interp_spacing = Some(0.01);
     c.preprocess.interp_max_edge = Some(0.05);

@@ -6,8 +6,7 @@ use std::time::Instant;
 use clap::Args;
 use glam::DVec3;
 use gtd_pipeline::{
-    CloudKindName, Config, Criterion, Detection, MaskModelName, Method, OrientationModeName,
-    Pipeline,
+    CloudKindName, Config, Criterion, Detection, MaskModel, Method, OrientationMode, Pipeline,
 };
 use gtd_report::{CommitMode, MapData, MapFrame, OutputDir, RunInfo};
 
@@ -46,7 +45,7 @@ pub struct DetectArgs {
     pub mask_csv: Option<PathBuf>,
     /// Mask model.
     #[arg(long, value_enum)]
-    pub model: Option<MaskModelName>,
+    pub model: Option<MaskModel>,
     /// Voxel size in metres.
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub voxel_size: Option<f64>,
@@ -139,7 +138,8 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
         c.gripper.params = None;
     }
     if let Some(m) = a.model {
-        c.gripper.model = m;
+        // `--model` picks the family; the config's `exclude_outside` is kept.
+        c.gripper.model = m.with_exclude_outside(c.gripper.model.exclude_outside());
     }
     if let Some(v) = a.voxel_size {
         c.grid.voxel_size = v;
@@ -164,11 +164,11 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
     }
     if let Some(up) = a.up {
         c.orientation.up = up;
-        c.orientation.mode = OrientationModeName::Up;
+        c.orientation.mode = OrientationMode::UpHint;
     }
     if let Some(v) = a.viewpoint {
         c.orientation.viewpoint = v;
-        c.orientation.mode = OrientationModeName::Viewpoint;
+        c.orientation.mode = OrientationMode::Viewpoint;
     }
     if let Some(k) = a.cloud_kind {
         c.orientation.kind = k;
@@ -336,5 +336,72 @@ fn print_summary(d: &Detection, p: &Pipeline, reader_dropped: usize, written: &[
     }
     for w in written {
         println!("wrote {}", w.display());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use clap::Parser;
+
+    fn parse(extra: &[&str]) -> DetectArgs {
+        let argv = ["gtd", "detect", "cloud.ply"].iter().chain(extra);
+        match crate::Cli::try_parse_from(argv).unwrap().command {
+            crate::Command::Detect(a) => *a,
+            other => panic!("not detect: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn model_option_takes_the_mask_crates_type_and_keeps_the_config_option() {
+        assert_eq!(
+            effective_config(&parse(&["--model", "cylindrical"]))
+                .unwrap()
+                .gripper
+                .model,
+            MaskModel::Cylindrical {
+                exclude_outside: false
+            }
+        );
+        assert_eq!(
+            effective_config(&parse(&["--model", "thesis"]))
+                .unwrap()
+                .gripper
+                .model,
+            MaskModel::Thesis
+        );
+        // Only the families are command-line values, as before.
+        assert!(crate::Cli::try_parse_from(["gtd", "detect", "c.ply", "--model", "cone"]).is_err());
+        assert!(crate::Cli::try_parse_from([
+            "gtd",
+            "detect",
+            "c.ply",
+            "--model",
+            "cylindrical-exclude"
+        ])
+        .is_err());
+        // `--model cylindrical` over a config that excludes keeps the exclusion.
+        let path = std::env::temp_dir().join(format!("gtd-model-{}.toml", std::process::id()));
+        std::fs::write(
+            &path,
+            "[gripper]\nmodel = \"cylindrical\"\nexclude_outside = true\n",
+        )
+        .unwrap();
+        let config = path.to_str().unwrap();
+        let c = effective_config(&parse(&["--config", config, "--model", "cylindrical"]));
+        let t = effective_config(&parse(&["--config", config, "--model", "thesis"]));
+        std::fs::remove_file(&path).unwrap();
+        assert!(c.unwrap().gripper.model.exclude_outside());
+        assert_eq!(t.unwrap().gripper.model, MaskModel::Thesis);
+    }
+
+    #[test]
+    fn up_and_viewpoint_set_the_plane_crates_orientation_mode() {
+        let c = effective_config(&parse(&["--up", "0,0,1"])).unwrap();
+        assert_eq!(c.orientation.mode, OrientationMode::UpHint);
+        let c = effective_config(&parse(&["--viewpoint", "1,2,3"])).unwrap();
+        assert_eq!(c.orientation.mode, OrientationMode::Viewpoint);
+        assert_eq!(c.orientation.viewpoint, [1.0, 2.0, 3.0]);
     }
 }

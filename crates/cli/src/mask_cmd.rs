@@ -5,7 +5,7 @@ use gtd_mask::{GripperMask, GripperParams};
 use serde_json::json;
 
 use crate::CliError;
-use gtd_pipeline::MaskModelName;
+use gtd_pipeline::MaskModel;
 
 /// Output format of `gtd mask`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -34,7 +34,7 @@ pub struct MaskArgs {
     pub voxel_size: f64,
     /// Mask model.
     #[arg(long, value_enum, default_value = "thesis")]
-    pub model: MaskModelName,
+    pub model: MaskModel,
     /// Cylindrical model: leave cells outside R_u,o out of SSV and GSV (Sec. 5.1.2).
     #[arg(long)]
     pub exclude_outside: bool,
@@ -56,12 +56,12 @@ pub fn run(a: &MaskArgs) -> Result<(), CliError> {
     }
     let params = GripperParams::preset(&a.gripper)
         .map_err(|e| CliError::Usage(format!("--gripper: {e}")))?;
-    let model = a.model.model(a.exclude_outside);
+    let model = a.model.with_exclude_outside(a.exclude_outside);
     let mask = GripperMask::generate(&params, a.voxel_size, model, a.h_add)
         .map_err(|e| CliError::Input(format!("mask: {e}")))?;
     let dims = gtd_mask::dimensions(&params, a.voxel_size)
         .map_err(|e| CliError::Input(format!("mask: {e}")))?;
-    let model_name = a.model.name();
+    let model_name = model.family();
     match a.format {
         MaskFormat::Json => {
             let v = json!({

@@ -7,6 +7,17 @@ use crate::{dimensions, GripperMask, GripperParams, MaskDimensions, MaskError};
 pub const MODEL_NAMES: [&str; 3] = ["thesis", "cylindrical", "cylindrical-exclude"];
 
 /// Which geometry a generated mask follows.
+///
+/// The one type for this choice in the whole project: the detector's config
+/// (`gtd_pipeline::GripperConfig::model`) and the command line use it directly.
+///
+/// * With the `serde` feature it (de)serializes as its [`name`](Self::name), one of
+///   [`MODEL_NAMES`]. A config file spells the model family and the Sec. 5.1.2 option as two
+///   keys (`model = "cylindrical"`, `exclude_outside = true`): the config type splits and joins
+///   them with [`family`](Self::family), [`exclude_outside`](Self::exclude_outside) and
+///   [`with_exclude_outside`](Self::with_exclude_outside).
+/// * With the `clap` feature it is a `clap::ValueEnum` whose values are the families, `thesis`
+///   and `cylindrical`; command lines set the option with a separate flag.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MaskModel {
     /// docs/METHOD.md's `thesis` model (Listing A.5): a cone under the palm (Eq. 3-11), a solid body and
@@ -23,6 +34,50 @@ pub enum MaskModel {
 }
 
 impl MaskModel {
+    /// The name [`parse`](Self::parse) accepts for this model, one of [`MODEL_NAMES`]:
+    /// `thesis`, `cylindrical` or `cylindrical-exclude`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Thesis => "thesis",
+            Self::Cylindrical {
+                exclude_outside: false,
+            } => "cylindrical",
+            Self::Cylindrical {
+                exclude_outside: true,
+            } => "cylindrical-exclude",
+        }
+    }
+
+    /// The model family without the Sec. 5.1.2 option: `thesis` or `cylindrical`.
+    pub fn family(self) -> &'static str {
+        match self {
+            Self::Thesis => "thesis",
+            Self::Cylindrical { .. } => "cylindrical",
+        }
+    }
+
+    /// Whether cells outside R_u,o are left out of SSV and GSV (Sec. 5.1.2); always `false` for
+    /// [`MaskModel::Thesis`].
+    pub fn exclude_outside(self) -> bool {
+        matches!(
+            self,
+            Self::Cylindrical {
+                exclude_outside: true
+            }
+        )
+    }
+
+    /// The same family with the Sec. 5.1.2 option set to `exclude`; the option applies to the
+    /// cylindrical model only, [`MaskModel::Thesis`] is returned unchanged.
+    pub fn with_exclude_outside(self, exclude: bool) -> Self {
+        match self {
+            Self::Thesis => Self::Thesis,
+            Self::Cylindrical { .. } => Self::Cylindrical {
+                exclude_outside: exclude,
+            },
+        }
+    }
+
     /// Parses `thesis`, `cylindrical` or `cylindrical-exclude` (cylindrical with
     /// `exclude_outside`).
     ///
@@ -42,6 +97,51 @@ impl MaskModel {
                 valid: MODEL_NAMES.join(", "),
             }),
         }
+    }
+}
+
+#[cfg(feature = "serde")]
+impl serde::Serialize for MaskModel {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
+#[cfg(feature = "serde")]
+impl<'de> serde::Deserialize<'de> for MaskModel {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = MaskModel;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(f, "a mask model name ({})", MODEL_NAMES.join(", "))
+            }
+            fn visit_str<E: serde::de::Error>(self, name: &str) -> Result<MaskModel, E> {
+                MaskModel::parse(name).map_err(E::custom)
+            }
+        }
+        deserializer.deserialize_str(Visitor)
+    }
+}
+
+#[cfg(feature = "clap")]
+impl clap::ValueEnum for MaskModel {
+    /// The families; the Sec. 5.1.2 option is a separate flag on command lines.
+    fn value_variants<'a>() -> &'a [Self] {
+        &[
+            Self::Thesis,
+            Self::Cylindrical {
+                exclude_outside: false,
+            },
+        ]
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        let help = match self {
+            Self::Thesis => "docs/METHOD.md stage 6 `thesis` model (Listing A.5)",
+            Self::Cylindrical { .. } => "The cylindrical model of thesis Sec. 5.1.1",
+        };
+        Some(clap::builder::PossibleValue::new(self.family()).help(help))
     }
 }
 
@@ -268,6 +368,33 @@ mod tests {
                 && message.contains("thesis, cylindrical, cylindrical-exclude")
         );
         assert_eq!(MaskModel::default(), MaskModel::Thesis);
+    }
+
+    #[test]
+    fn names_round_trip_and_split_into_family_and_option() {
+        for name in MODEL_NAMES {
+            let model = MaskModel::parse(name).unwrap();
+            assert_eq!(model.name(), name);
+            assert_eq!(
+                MaskModel::parse(model.family())
+                    .unwrap()
+                    .with_exclude_outside(model.exclude_outside()),
+                model
+            );
+        }
+        let cylindrical = MaskModel::Cylindrical {
+            exclude_outside: false,
+        };
+        assert!(cylindrical.with_exclude_outside(true).exclude_outside());
+        assert_eq!(
+            cylindrical.with_exclude_outside(true).family(),
+            "cylindrical"
+        );
+        assert_eq!(
+            MaskModel::Thesis.with_exclude_outside(true),
+            MaskModel::Thesis
+        );
+        assert!(!MaskModel::Thesis.exclude_outside());
     }
 
     #[test]

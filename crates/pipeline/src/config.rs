@@ -32,19 +32,65 @@ pub struct Config {
 }
 
 /// Gripper selection: a preset name or explicit parameters (mm, deg).
+///
+/// The mask model is the stage crate's own [`gtd_mask::MaskModel`]. In TOML (and report.json)
+/// it is written as two keys, `model = "thesis" | "cylindrical"` and `exclude_outside = bool`
+/// (the Sec. 5.1.2 option, meaningful for `cylindrical` only and ignored for `thesis`), so a
+/// config layered over a preset can change either key alone.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(from = "GripperToml", into = "GripperToml")]
 pub struct GripperConfig {
     /// `scar-e`, `hubrobo` or `limbero`; ignored when `params` is given.
     pub preset: String,
     /// Explicit gripper geometry, overriding `preset`.
     pub params: Option<GripperParamsConfig>,
-    /// Mask model: `thesis` (default) or `cylindrical`.
-    pub model: MaskModelName,
-    /// Cylindrical model only: leave cells outside R_u,o out of SSV and GSV (thesis Sec. 5.1.2).
-    pub exclude_outside: bool,
+    /// Mask model: `thesis` (default) or `cylindrical`, with the cylindrical model's option to
+    /// leave cells outside R_u,o out of SSV and GSV (`exclude_outside`, thesis Sec. 5.1.2).
+    pub model: gtd_mask::MaskModel,
     /// Void layers above the pivot (H_add, `extra_sheet`, Sec. 3.2.4): part of the mask.
     pub h_add: usize,
+}
+
+/// The TOML form of [`GripperConfig`]: the mask model split into its family and option.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct GripperToml {
+    preset: String,
+    params: Option<GripperParamsConfig>,
+    /// Written as the family (`thesis`, `cylindrical`); `cylindrical-exclude` is read too.
+    model: gtd_mask::MaskModel,
+    exclude_outside: bool,
+    h_add: usize,
+}
+
+impl Default for GripperToml {
+    fn default() -> Self {
+        GripperConfig::default().into()
+    }
+}
+
+impl From<GripperToml> for GripperConfig {
+    fn from(t: GripperToml) -> Self {
+        let exclude = t.model.exclude_outside() || t.exclude_outside;
+        Self {
+            preset: t.preset,
+            params: t.params,
+            model: t.model.with_exclude_outside(exclude),
+            h_add: t.h_add,
+        }
+    }
+}
+
+impl From<GripperConfig> for GripperToml {
+    fn from(c: GripperConfig) -> Self {
+        Self {
+            preset: c.preset,
+            params: c.params,
+            model: c.model.with_exclude_outside(false),
+            exclude_outside: c.model.exclude_outside(),
+            h_add: c.h_add,
+        }
+    }
 }
 
 /// The two methods (docs/METHOD.md).
@@ -67,36 +113,6 @@ impl Method {
         match self {
             Method::Thesis => "thesis",
             Method::Gtd => "gtd",
-        }
-    }
-}
-
-/// Mask model names as written in configs and on the command line (one type for both: clap's
-/// `ValueEnum` with the `clap` feature).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
-pub enum MaskModelName {
-    /// docs/METHOD.md stage 6 `thesis` model (Listing A.5).
-    #[default]
-    Thesis,
-    /// The cylindrical model of thesis Sec. 5.1.1.
-    Cylindrical,
-}
-
-impl MaskModelName {
-    /// The name as written in configs: `thesis` or `cylindrical`.
-    pub fn name(self) -> &'static str {
-        match self {
-            MaskModelName::Thesis => "thesis",
-            MaskModelName::Cylindrical => "cylindrical",
-        }
-    }
-    /// The mask model this name selects; `exclude_outside` applies to `cylindrical` only.
-    pub fn model(self, exclude_outside: bool) -> gtd_mask::MaskModel {
-        match self {
-            MaskModelName::Thesis => gtd_mask::MaskModel::Thesis,
-            MaskModelName::Cylindrical => gtd_mask::MaskModel::Cylindrical { exclude_outside },
         }
     }
 }
@@ -151,8 +167,9 @@ pub struct PreprocessConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OrientationConfig {
-    /// `auto` (viewpoint rule, up hint when ill-conditioned), `viewpoint` or `up`.
-    pub mode: OrientationModeName,
+    /// `auto` (viewpoint rule, up hint when ill-conditioned), `viewpoint` or `up`: the plane
+    /// stage's own type.
+    pub mode: gtd_plane::OrientationMode,
     /// Viewpoint in the input frame (sensor or robot); default the origin.
     pub viewpoint: [f64; 3],
     /// Up hint in the input frame; default +z.
@@ -164,6 +181,11 @@ pub struct OrientationConfig {
 }
 
 /// Cloud kinds as written in configs and on the command line (method `gtd`).
+///
+/// Not the plane stage's [`gtd_plane::CloudKind`] on purpose: that type also has `Robot`, the
+/// kind of the robot's own rig, which the pipeline derives from the input source (a rig) and a
+/// user cannot ask for; and `auto` is the stage's [`gtd_plane::KindChoice::Auto`]. The pipeline
+/// maps this choice together with [`OrientationConfig::mode`] onto a `KindChoice`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
@@ -192,19 +214,6 @@ pub struct GroundConfig {
     /// Half-width of the paraboloid's footprint \[m\]: objects up to twice this wide are lifted off
     /// the ground surface.
     pub window: f64,
-}
-
-/// Orientation rule names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum OrientationModeName {
-    /// Eq. 2-16 viewpoint rule, the up hint when it is ill-conditioned.
-    #[default]
-    Auto,
-    /// Always the viewpoint rule.
-    Viewpoint,
-    /// Always the up hint.
-    Up,
 }
 
 /// Which points feed the targets.
@@ -266,8 +275,7 @@ impl Default for GripperConfig {
         Self {
             preset: "scar-e".into(),
             params: None,
-            model: MaskModelName::Thesis,
-            exclude_outside: false,
+            model: gtd_mask::MaskModel::Thesis,
             h_add: 1,
         }
     }
@@ -308,7 +316,7 @@ impl Default for PreprocessConfig {
 impl Default for OrientationConfig {
     fn default() -> Self {
         Self {
-            mode: OrientationModeName::Auto,
+            mode: gtd_plane::OrientationMode::Auto,
             viewpoint: [0.0; 3],
             up: [0.0, 0.0, 1.0],
             kind: CloudKindName::Auto,

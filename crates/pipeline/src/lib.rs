@@ -35,11 +35,14 @@ mod run;
 
 pub use config::{
     preset, preset_description, CloudKindName, Config, Criterion, CurvatureConfig, CurvatureScope,
-    GridConfig, GripperConfig, GripperParamsConfig, GroundConfig, MaskModelName, MatchingConfig,
-    Method, OrientationConfig, OrientationModeName, PreprocessConfig, PRESET_NAMES,
-    THESIS_CURVATURE_RADIUS,
+    GridConfig, GripperConfig, GripperParamsConfig, GroundConfig, MatchingConfig, Method,
+    OrientationConfig, PreprocessConfig, PRESET_NAMES, THESIS_CURVATURE_RADIUS,
 };
 pub use gtd_grasp::{GraspFit, GraspPose, GraspScore};
+/// The stage crates' own choice types used by [`Config`], re-exported so that callers can set
+/// them without depending on the stage crates.
+pub use gtd_mask::MaskModel;
+pub use gtd_plane::OrientationMode;
 pub use run::{Detection, Pipeline, StageTime, TargetPose, TargetReport, NOT_EVALUATED};
 
 /// Errors of the pipeline: a bad parameter, or a stage that refused its input.

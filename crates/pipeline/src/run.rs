@@ -14,9 +14,7 @@ use gtd_plane::{
 };
 use gtd_voxel::VoxelGrid;
 
-use crate::config::{
-    CloudKindName, Config, Criterion, CurvatureScope, Method, OrientationModeName,
-};
+use crate::config::{CloudKindName, Config, Criterion, CurvatureScope, Method};
 use crate::{stage_failed, PipelineError};
 
 /// Curvature of a point the `candidates` scope did not evaluate: unclassified, no neighbours.
@@ -240,7 +238,7 @@ impl Pipeline {
     /// [`PipelineError::Parameter`] for any invalid parameter.
     pub fn new(config: Config) -> Result<Self, PipelineError> {
         let params = config.validated_gripper()?;
-        let model = config.gripper.model.model(config.gripper.exclude_outside);
+        let model = config.gripper.model;
         let h_add = config.gripper.h_add;
         let mask =
             GripperMask::generate(&params, config.grid.voxel_size, model, h_add).map_err(|e| {
@@ -502,11 +500,7 @@ impl Pipeline {
         };
         clock.lap("downsample");
         let policy = OrientationPolicy {
-            mode: match c.orientation.mode {
-                OrientationModeName::Auto => OrientationMode::Auto,
-                OrientationModeName::Viewpoint => OrientationMode::Viewpoint,
-                OrientationModeName::Up => OrientationMode::UpHint,
-            },
+            mode: c.orientation.mode,
             viewpoint: DVec3::from_array(c.orientation.viewpoint),
             up: DVec3::from_array(c.orientation.up),
         };
@@ -530,18 +524,17 @@ impl Pipeline {
         let c = &self.config;
         let cs = c.grid.voxel_size;
         let kind = match (source, c.orientation.mode, c.orientation.kind) {
-            (_, OrientationModeName::Up, _)
-            | (_, OrientationModeName::Auto, CloudKindName::World) => {
+            (_, OrientationMode::UpHint, _) | (_, OrientationMode::Auto, CloudKindName::World) => {
                 KindChoice::Forced(CloudKind::World)
             }
-            (_, OrientationModeName::Viewpoint, _)
-            | (_, OrientationModeName::Auto, CloudKindName::Sensor) => {
+            (_, OrientationMode::Viewpoint, _)
+            | (_, OrientationMode::Auto, CloudKindName::Sensor) => {
                 KindChoice::Forced(CloudKind::Sensor)
             }
-            (Source::Rig, OrientationModeName::Auto, CloudKindName::Auto) => {
+            (Source::Rig, OrientationMode::Auto, CloudKindName::Auto) => {
                 KindChoice::Forced(CloudKind::Robot)
             }
-            (Source::Cloud, OrientationModeName::Auto, CloudKindName::Auto) => KindChoice::Auto,
+            (Source::Cloud, OrientationMode::Auto, CloudKindName::Auto) => KindChoice::Auto,
         };
         let policy = GtdFramePolicy {
             kind,

@@ -8,7 +8,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use glam::{DMat3, DQuat, DVec3};
-use gtd_pipeline::{preset, Config, Detection, OrientationModeName, Pipeline};
+use gtd_pipeline::{preset, Config, Detection, OrientationMode, Pipeline};
 use proptest::prelude::*;
 
 /// A 0.5 m square patch with two domes, jittered lattice at ~1 cm (deterministic per seed).
@@ -45,7 +45,7 @@ fn config(downsample: bool) -> Config {
     c.matching.ground_threshold = -1.0;
     // The viewpoint rule with a viewpoint off to the side and above: well conditioned, and it
     // moves with the cloud.
-    c.orientation.mode = OrientationModeName::Viewpoint;
+    c.orientation.mode = OrientationMode::Viewpoint;
     c.orientation.viewpoint = [0.25, -0.8, 1.2];
     c
 }
