@@ -71,7 +71,6 @@
 //! scores are bit-identical for any thread count.
 #![forbid(unsafe_code)]
 
-mod eigen;
 mod grid;
 mod params;
 mod score;

@@ -3,7 +3,6 @@
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
-use crate::eigen::smallest_eigenvector;
 use crate::grid::NeighbourGrid;
 use crate::{GraspError, GraspParams};
 
@@ -223,7 +222,11 @@ impl GraspScorer {
                 cov[i][j] = outer[i][j] * inv - m[i] * m[j];
             }
         }
-        let (mut normal, eig) = smallest_eigenvector(cov);
+        let decomposition = gtd_eigen::symmetric_eigen3(cov);
+        let (mut normal, eig) = (
+            decomposition.vectors[0].normalize_or_zero(),
+            decomposition.values,
+        );
         if normal == DVec3::ZERO {
             return GraspScore::NONE;
         }
