@@ -115,9 +115,111 @@ pub struct DetectArgs {
     /// budget allows (24 bytes a point).
     #[arg(long, value_name = "N", default_value_t = gtd_io::DEFAULT_MAX_POINTS)]
     pub max_points: usize,
+    /// Cut the map into square tiles of this side in metres (rounded to whole voxels), run
+    /// them one by one with a halo and stitch one map and one target list (method gtd, no
+    /// interpolation; docs/METHOD.md "Tiles").
+    #[arg(long, value_name = "M")]
+    pub tile: Option<f64>,
+    /// Halo around each tile in metres, or `auto`: the smallest halo that keeps each tile's
+    /// interior equal to the untiled run, derived from the config.
+    #[arg(long, value_name = "auto|M", default_value = "auto", requires = "tile")]
+    pub halo: String,
+    /// With --tile: refuse a tile size whose estimated working set exceeds this many bytes
+    /// (suffixes K, M, G: powers of 1024), checked before any tile runs.
+    #[arg(long, value_name = "BYTES", requires = "tile")]
+    pub max_memory: Option<String>,
     /// No progress or summary on stderr/stdout.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// Bytes a tile needs per point of its read box (input and terrain copies, downsampled cloud,
+/// grasp score and pose per pivot, curvature per point, search grids): an estimate, measured
+/// against VmHWM on the synthetic fields (docs/METHOD.md "Tiles").
+pub const TILE_BYTES_PER_POINT: u64 = 400;
+
+/// Parses `--max-memory`: a byte count with an optional K, M or G suffix (powers of 1024).
+pub fn parse_bytes(text: &str) -> Result<u64, CliError> {
+    let t = text.trim();
+    let (digits, unit) = match t.char_indices().last() {
+        Some((i, c)) if c.is_ascii_alphabetic() => (&t[..i], c.to_ascii_uppercase()),
+        _ => (t, 'B'),
+    };
+    let scale: u64 = match unit {
+        'B' => 1,
+        'K' => 1 << 10,
+        'M' => 1 << 20,
+        'G' => 1 << 30,
+        _ => {
+            return Err(CliError::Usage(format!(
+                "--max-memory: unknown unit in `{text}` (use K, M or G)"
+            )))
+        }
+    };
+    let value: f64 = digits
+        .trim()
+        .parse()
+        .map_err(|_| CliError::Usage(format!("--max-memory: `{text}` is not a size")))?;
+    if !(value.is_finite() && value > 0.0) {
+        return Err(CliError::Usage(format!(
+            "--max-memory: `{text}` must be positive"
+        )));
+    }
+    Ok((value * scale as f64).min(u64::MAX as f64) as u64)
+}
+
+/// The tiled run of a cloud held in memory: context, plan, the tiles in plan order, stitch.
+fn run_tiled(
+    pipeline: &Pipeline,
+    a: &DetectArgs,
+    tile: f64,
+    points: &[DVec3],
+    progress: &crate::progress::Progress,
+) -> Result<Detection, CliError> {
+    let halo = match a.halo.trim() {
+        "auto" => pipeline.auto_halo(),
+        text => text
+            .parse::<f64>()
+            .ok()
+            .filter(|h| h.is_finite() && *h >= 0.0)
+            .ok_or_else(|| {
+                CliError::Usage(format!("--halo: `{text}` is neither auto nor a length ≥ 0"))
+            })?,
+    };
+    progress.set("terrain frame");
+    let ctx = pipeline.map_context(points)?;
+    let plan = gtd_pipeline::TilePlan::new(&ctx, tile, halo)
+        .map_err(|e| CliError::Usage(format!("--tile/--halo: {e}")))?;
+    if let Some(limit) = &a.max_memory {
+        let limit = parse_bytes(limit)?;
+        let cs = ctx.voxel_size;
+        let extent = |k: usize| (ctx.hi[k] - ctx.lo[k] + 1) as f64;
+        let area = extent(0) * extent(1);
+        let side = (plan.side + 2 * plan.halo) as f64;
+        let share = (side * side / area).min(1.0);
+        let box_points = (ctx.input_points as f64 * share).ceil();
+        let grid_bytes = side * side * extent(2) / 8.0;
+        let need = box_points * TILE_BYTES_PER_POINT as f64 + grid_bytes;
+        if need > limit as f64 {
+            return Err(CliError::Usage(format!(
+                "--max-memory {limit} B: a tile of {:.2} m with a halo of {:.2} m reads ~{box_points:.0} points and needs ~{need:.0} B; use a smaller --tile",
+                plan.side as f64 * cs,
+                plan.halo as f64 * cs
+            )));
+        }
+    }
+    let mut results = Vec::with_capacity(plan.tiles.len());
+    for (n, &t) in plan.tiles.iter().enumerate() {
+        progress.set(&format!("tile {}/{}", n + 1, plan.tiles.len()));
+        match pipeline.run_tile(&ctx, &plan, t, points) {
+            Ok(r) => results.push(r),
+            // A tile whose box holds no point (a corner of the map's extent) adds nothing.
+            Err(gtd_pipeline::PipelineError::Stage { stage: "tiles", .. }) => {}
+            Err(e) => return Err(e.into()),
+        }
+    }
+    progress.set("stitching");
+    Ok(pipeline.stitch(&ctx, results)?)
 }
 
 /// Builds the effective config: the preset (`--preset`, or the config file's `preset` key),
@@ -237,15 +339,23 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
                 .map_err(|e| CliError::file(path, e))?;
             let read_ms = read_start.elapsed().as_secs_f64() * 1e3;
             progress.set("running pipeline");
-            let det = pipeline
-                .run(&cloud.points)
-                .map_err(|e| CliError::file(path, e))?;
+            let det = match a.tile {
+                Some(tile) => run_tiled(&pipeline, a, tile, &cloud.points, &progress)?,
+                None => pipeline
+                    .run(&cloud.points)
+                    .map_err(|e| CliError::file(path, e))?,
+            };
             (
                 path.display().to_string(),
                 det,
                 cloud.dropped_non_finite,
                 read_ms,
             )
+        }
+        (None, Some(_), Some(_)) if a.tile.is_some() => {
+            return Err(CliError::Usage(
+                "--tile needs a CLOUD, not --rig/--depth".into(),
+            ))
         }
         (None, Some(rig_path), Some(depth_dir)) => {
             progress.set("reading depth images");

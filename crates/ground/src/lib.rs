@@ -112,7 +112,10 @@ pub enum GroundError {
 /// A ground height field over the x-y extent of a cloud (terrain frame, z up).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GroundSurface {
+    /// Lattice anchor: cell `(0, 0)`'s corner is `min + offset·cell`.
     min: DVec2,
+    /// Lattice index of cell `(0, 0)` (zero except for [`GroundSurface::estimate_in`]).
+    offset: [i64; 2],
     cell: f64,
     nx: usize,
     ny: usize,
@@ -156,23 +159,111 @@ impl GroundSurface {
         let index_of = |p: &DVec3| {
             let i = (((p.x - min.x) / cell) as usize).min(nx - 1);
             let j = (((p.y - min.y) / cell) as usize).min(ny - 1);
-            j * nx + i
+            Some(j * nx + i)
         };
+        Ok(Self::build(points, params, min, [0; 2], nx, ny, index_of))
+    }
 
+    /// [`GroundSurface::estimate`] on the lattice of cells `anchor + (g + [0, 1))·cell`,
+    /// restricted to the lattice cells `lo ≤ g ≤ hi` (per axis, inclusive) whatever the
+    /// points' extent; points outside the box are left out. A point lies in cell
+    /// `floor((p − anchor)/cell)`. The height of a cell depends only on the points of the cells
+    /// within the opening's reach of it (twice `window`) and on the box's edges within that
+    /// reach, so surfaces of different boxes of one lattice agree, bit for bit, on points
+    /// farther than that reach plus a cell from the edges of the smaller box that are not the
+    /// larger's (the tiles of a large map, docs/METHOD.md "Tiles"), up to the nearest-cell fill
+    /// of empty cells.
+    ///
+    /// ```rust
+    /// use glam::{DVec2, DVec3};
+    /// use gtd_ground::{GroundParams, GroundSurface};
+    /// let points: Vec<DVec3> = (0..400)
+    ///     .map(|k| DVec3::new((k % 20) as f64 * 0.1, (k / 20) as f64 * 0.1, 0.0))
+    ///     .collect();
+    /// let params = GroundParams { cell: 0.1, window: 0.2, ..GroundParams::default() };
+    /// let g = GroundSurface::estimate_in(&points, &params, DVec2::ZERO, [0, 0], [19, 19])?;
+    /// assert_eq!(g.dims(), (20, 20));
+    /// assert!(g.height_at(1.0, 1.0).abs() < 1e-12);
+    /// # Ok::<(), gtd_ground::GroundError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// As [`GroundSurface::estimate`]; [`GroundError::TooManyCells`] also for `hi < lo`.
+    pub fn estimate_in(
+        points: &[DVec3],
+        params: &GroundParams,
+        anchor: DVec2,
+        lo: [i64; 2],
+        hi: [i64; 2],
+    ) -> Result<Self, GroundError> {
+        validate(params)?;
+        if points.is_empty() {
+            return Err(GroundError::Empty);
+        }
+        if let Some(index) = points.iter().position(|p| !p.is_finite()) {
+            return Err(GroundError::NonFinite { index });
+        }
+        let span = |a: usize| hi[a].checked_sub(lo[a]).and_then(|d| d.checked_add(1));
+        let (Some(sx), Some(sy)) = (span(0), span(1)) else {
+            return Err(GroundError::TooManyCells {
+                cells: u128::MAX,
+                budget: params.max_cells,
+            });
+        };
+        let cells = i128::from(sx) * i128::from(sy);
+        if sx <= 0 || sy <= 0 || cells > params.max_cells as i128 || !anchor.is_finite() {
+            return Err(GroundError::TooManyCells {
+                cells: cells.max(0) as u128,
+                budget: params.max_cells,
+            });
+        }
+        let (nx, ny) = (sx as usize, sy as usize);
+        let cell = params.cell;
+        let index_of = |p: &DVec3| {
+            let gi = ((p.x - anchor.x) / cell).floor() as i64 - lo[0];
+            let gj = ((p.y - anchor.y) / cell).floor() as i64 - lo[1];
+            let i = usize::try_from(gi).ok().filter(|&i| i < nx)?;
+            let j = usize::try_from(gj).ok().filter(|&j| j < ny)?;
+            Some(j * nx + i)
+        };
+        Ok(Self::build(points, params, anchor, lo, nx, ny, index_of))
+    }
+
+    /// The cell quantiles, the opening and the fill over an `nx × ny` grid whose cell of a
+    /// point is `index_of` (`None`: not on the grid).
+    fn build(
+        points: &[DVec3],
+        params: &GroundParams,
+        min: DVec2,
+        offset: [i64; 2],
+        nx: usize,
+        ny: usize,
+        index_of: impl Fn(&DVec3) -> Option<usize>,
+    ) -> Self {
+        let cell = params.cell;
         // Counting sort of the z values by cell, then one quantile per cell.
         let mut starts = vec![0usize; nx * ny + 1];
+        let mut kept = 0usize;
         for p in points {
-            starts[index_of(p) + 1] += 1;
+            if let Some(slot) = index_of(p).and_then(|c| starts.get_mut(c + 1)) {
+                *slot += 1;
+                kept += 1;
+            }
         }
         for k in 1..starts.len() {
             starts[k] += starts[k - 1];
         }
         let mut fill = starts.clone();
-        let mut zs = vec![0.0; points.len()];
+        let mut zs = vec![0.0; kept];
         for p in points {
-            let c = index_of(p);
-            zs[fill[c]] = p.z;
-            fill[c] += 1;
+            if let Some(c) = index_of(p) {
+                if let (Some(f), true) = (fill.get_mut(c), c < nx * ny) {
+                    if let Some(z) = zs.get_mut(*f) {
+                        *z = p.z;
+                    }
+                    *f += 1;
+                }
+            }
         }
         let low: Vec<f64> = starts
             .windows(2)
@@ -213,13 +304,14 @@ impl GroundSurface {
             }
         }
         fill_nearest(&mut heights, nx, ny);
-        Ok(Self {
+        Self {
             min,
+            offset,
             cell,
             nx,
             ny,
             heights,
-        })
+        }
     }
 
     /// Ground height at (x, y): bilinear between cell centres, extended linearly over the half
@@ -227,16 +319,18 @@ impl GroundSurface {
     /// farther out.
     pub fn height_at(&self, x: f64, y: f64) -> f64 {
         // Continuous cell coordinate of the point, and the pair of centres to interpolate from.
-        let axis = |v: f64, lo: f64, n: usize| {
-            let f = ((v - lo) / self.cell - 0.5).clamp(-0.5, n as f64 - 0.5);
+        // The lattice offset is subtracted after the division: exact, so a cell's coordinate
+        // is the same in every box of one lattice.
+        let axis = |v: f64, lo: f64, off: i64, n: usize| {
+            let f = ((v - lo) / self.cell - 0.5 - off as f64).clamp(-0.5, n as f64 - 0.5);
             let i0 = (f.floor().max(0.0) as usize).min(n.saturating_sub(2));
             (i0, (i0 + 1).min(n - 1), f - i0 as f64)
         };
         if !(x.is_finite() && y.is_finite()) {
             return f64::NAN;
         }
-        let (i0, i1, tx) = axis(x, self.min.x, self.nx);
-        let (j0, j1, ty) = axis(y, self.min.y, self.ny);
+        let (i0, i1, tx) = axis(x, self.min.x, self.offset[0], self.nx);
+        let (j0, j1, ty) = axis(y, self.min.y, self.offset[1], self.ny);
         let h = |i: usize, j: usize| self.heights[j * self.nx + i];
         // a + (b − a)·t: exact where the heights are equal.
         let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
@@ -270,7 +364,12 @@ impl GroundSurface {
 
     /// x-y of the grid's minimum corner.
     pub fn min_corner(&self) -> DVec2 {
-        self.min
+        self.min + DVec2::new(self.offset[0] as f64, self.offset[1] as f64) * self.cell
+    }
+
+    /// Lattice index of cell `(0, 0)`: zero except for [`GroundSurface::estimate_in`].
+    pub fn offset(&self) -> [i64; 2] {
+        self.offset
     }
 
     /// Ground height per cell, row-major (y outer, x inner).

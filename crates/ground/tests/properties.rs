@@ -31,6 +31,29 @@ fn dome(x: f64, y: f64, cx: f64, cy: f64, r: f64) -> f64 {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(16))]
 
+    /// A box of the lattice (a tile) reproduces the whole surface bit for bit farther than the
+    /// opening's reach (2·window) plus two cells from its cut edges.
+    #[test]
+    fn boxes_of_one_lattice_agree_inside(seed in 1u64..10_000, cut in 0.3f64..1.2, r in 0.1f64..0.3) {
+        let points = sample(seed, |x, y| dome(x, y, 1.0, 1.0, r) + 0.05 * x);
+        let params = GroundParams { cell: 0.04, window: 0.2, ..GroundParams::default() };
+        let anchor = glam::DVec2::new(-0.01, -0.01);
+        let whole = GroundSurface::estimate_in(&points, &params, anchor, [0, 0], [60, 60]).unwrap();
+        let lo = (cut / params.cell) as i64;
+        let part = GroundSurface::estimate_in(&points, &params, anchor, [lo, 0], [60, 60]).unwrap();
+        let margin = 2.0 * params.window + 2.0 * params.cell;
+        let x0 = anchor.x + lo as f64 * params.cell + margin;
+        for p in points.iter().filter(|p| p.x >= x0) {
+            prop_assert_eq!(part.height_at(p.x, p.y).to_bits(), whole.height_at(p.x, p.y).to_bits());
+        }
+        // Anchored at the minimum over the cloud's own cells it is `estimate`.
+        let min = points.iter().fold(glam::DVec2::splat(f64::INFINITY), |m, p| m.min(p.truncate()));
+        let plain = GroundSurface::estimate(&points, &params).unwrap();
+        let (nx, ny) = plain.dims();
+        let same = GroundSurface::estimate_in(&points, &params, min, [0, 0], [nx as i64 - 1, ny as i64 - 1]).unwrap();
+        prop_assert_eq!(plain.heights(), same.heights());
+    }
+
     #[test]
     fn planes_of_any_slope_are_reproduced_and_flagged(
         seed in 1u64..10_000,

@@ -96,6 +96,16 @@ pub enum MergeError {
         /// Total number of leaves.
         leaves: f64,
     },
+    /// A point lies below the anchor of [`voxel_downsample_anchored`] on some axis.
+    #[error("point {index} = {point:?} lies below the leaf grid's anchor {anchor:?}")]
+    BelowAnchor {
+        /// Index of the first offending point.
+        index: usize,
+        /// Its coordinates.
+        point: [f64; 3],
+        /// The anchor.
+        anchor: [f64; 3],
+    },
 }
 
 /// A camera with its extrinsic pose: optical frame (x right, y down, z forward) → robot frame
@@ -439,6 +449,76 @@ pub fn voxel_downsample(points: &[DVec3], leaf: f64) -> Result<Vec<DVec3>, Merge
         return Err(MergeError::NonFinitePoint { index, point });
     }
 
+    downsample_in(points, leaf, min, max)
+}
+
+/// [`voxel_downsample`] on the leaf grid anchored at `anchor` instead of the cloud's minimum:
+/// a point lies in leaf `floor((p − anchor)/leaf)`, and each output point is the centroid of its
+/// leaf, computed exactly as by [`voxel_downsample`] (so the leaf's output depends only on its
+/// points, the anchor and the leaf size). Output sorted by leaf, z slowest, x fastest. Two
+/// clouds that share the points of a leaf give that leaf the same output bit for bit: the
+/// tiles of a large map downsample independently and agree (docs/METHOD.md "Tiles").
+/// With `anchor` = the cloud's per-axis minimum this is [`voxel_downsample`].
+///
+/// ```rust
+/// use glam::DVec3;
+/// let cloud = [DVec3::new(0.02, 0.0, 0.0), DVec3::new(0.08, 0.0, 0.0), DVec3::new(0.15, 0.0, 0.0)];
+/// let out = gtd_merge::voxel_downsample_anchored(&cloud, 0.1, DVec3::ZERO).unwrap();
+/// assert_eq!(out.len(), 2);
+/// assert!((out[0] - DVec3::new(0.05, 0.0, 0.0)).length() < 1e-15);
+/// ```
+///
+/// # Errors
+/// Those of [`voxel_downsample`], and [`MergeError::BelowAnchor`] for a point below `anchor`.
+pub fn voxel_downsample_anchored(
+    points: &[DVec3],
+    leaf: f64,
+    anchor: DVec3,
+) -> Result<Vec<DVec3>, MergeError> {
+    if !leaf.is_finite() || leaf <= 0.0 {
+        return Err(MergeError::InvalidParameter {
+            name: "leaf",
+            value: leaf,
+            requirement: "finite and > 0",
+        });
+    }
+    if !anchor.is_finite() {
+        return Err(MergeError::InvalidParameter {
+            name: "anchor",
+            value: anchor.min_element().min(anchor.max_element()),
+            requirement: "finite",
+        });
+    }
+    let mut max = anchor;
+    for (index, p) in points.iter().enumerate() {
+        if !p.is_finite() {
+            return Err(MergeError::NonFinitePoint {
+                index,
+                point: p.to_array(),
+            });
+        }
+        if p.cmplt(anchor).any() {
+            return Err(MergeError::BelowAnchor {
+                index,
+                point: p.to_array(),
+                anchor: anchor.to_array(),
+            });
+        }
+        max = max.max(*p);
+    }
+    if points.is_empty() {
+        return Ok(Vec::new());
+    }
+    downsample_in(points, leaf, anchor, max)
+}
+
+/// The leaf grid from `min` to `max` (every point inside), then the bucket downsampling.
+fn downsample_in(
+    points: &[DVec3],
+    leaf: f64,
+    min: DVec3,
+    max: DVec3,
+) -> Result<Vec<DVec3>, MergeError> {
     let dims_f = ((max - min) / leaf).floor() + DVec3::ONE;
     let leaves = dims_f.x * dims_f.y * dims_f.z;
     let too_large = || MergeError::GridTooLarge {

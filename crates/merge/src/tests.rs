@@ -369,6 +369,25 @@ fn arb_cloud() -> impl Strategy<Value = (Vec<DVec3>, f64)> {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(128))]
 
+    /// Anchored at the cloud's minimum it is the plain filter; a part of the cloud cut along
+    /// leaf boundaries gives exactly the whole cloud's leaves of that part, in the same order.
+    #[test]
+    fn anchored_filter_agrees_on_parts((cloud, leaf) in arb_cloud(), cut in 0.0..1.0f64) {
+        prop_assume!(!cloud.is_empty());
+        let min = cloud.iter().fold(DVec3::splat(f64::INFINITY), |m, p| m.min(*p));
+        prop_assert_eq!(bits(&voxel_downsample_anchored(&cloud, leaf, min).unwrap()), bits(&voxel_downsample(&cloud, leaf).unwrap()));
+        let anchor = min - DVec3::splat(0.37 * leaf);
+        let leaf_x = |p: &DVec3| ((p.x - anchor.x) / leaf) as i64;
+        let whole = voxel_downsample_anchored(&cloud, leaf, anchor).unwrap();
+        let max_x = cloud.iter().map(leaf_x).max().unwrap_or(0);
+        let split = (cut * max_x as f64) as i64;
+        let part: Vec<DVec3> = cloud.iter().copied().filter(|p| leaf_x(p) >= split).collect();
+        let from_part = voxel_downsample_anchored(&part, leaf, anchor).unwrap();
+        let from_whole: Vec<DVec3> = whole.iter().copied().filter(|p| leaf_x(p) >= split).collect();
+        prop_assert_eq!(bits(&from_part), bits(&from_whole));
+        prop_assert!(voxel_downsample_anchored(&cloud, leaf, min + DVec3::X).is_err() || cloud.iter().all(|p| p.x >= min.x + 1.0));
+    }
+
     #[test]
     fn voxel_filter_matches_reference((cloud, leaf) in arb_cloud()) {
         let out = voxel_downsample(&cloud, leaf).unwrap();

@@ -167,20 +167,21 @@ impl Detection {
 
 /// Where a cloud came from (the rig's is in the robot frame, z up).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Source {
+pub(crate) enum Source {
     Cloud,
     Rig,
 }
 
 /// Per pivot: no voxel of its 3×3×3 neighbourhood holds a measured point, so the pivot stands
 /// on interpolated surface only.
-fn interpolated_only(
+pub(crate) fn interpolated_only(
     grid: &VoxelGrid,
     scores: &[PivotScore],
     measured: &[DVec3],
     cell_budget: u64,
 ) -> Result<Vec<bool>, PipelineError> {
-    let mut occupied = VoxelGrid::empty(grid.origin(), grid.voxel_size(), grid.dims(), cell_budget)
+    let mut occupied = grid
+        .empty_like(cell_budget)
         .map_err(stage_failed("interpolation flags"))?;
     for &p in measured {
         if let Some([i, j, k]) = grid.index_of(p) {
@@ -203,27 +204,27 @@ fn interpolated_only(
 /// The detector: a validated config and the gripper mask built from it.
 #[derive(Debug, Clone)]
 pub struct Pipeline {
-    config: Config,
-    mask: GripperMask,
+    pub(crate) config: Config,
+    pub(crate) mask: GripperMask,
     /// The validated gripper geometry.
     gripper: gtd_mask::GripperParams,
     /// Method `gtd`: the surface scorer's gripper geometry.
-    grasp: Option<GraspParams>,
+    pub(crate) grasp: Option<GraspParams>,
 }
 
-struct Clock {
-    timings: Vec<StageTime>,
+pub(crate) struct Clock {
+    pub(crate) timings: Vec<StageTime>,
     last: Instant,
 }
 
 impl Clock {
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Self {
             timings: Vec::new(),
             last: Instant::now(),
         }
     }
-    fn lap(&mut self, stage: &'static str) {
+    pub(crate) fn lap(&mut self, stage: &'static str) {
         let now = Instant::now();
         self.timings.push(StageTime {
             stage,
@@ -521,7 +522,7 @@ impl Pipeline {
     /// point, downsampling in that frame (leaves that move with the cloud), then the
     /// lower-envelope refit. The rig's cloud is downsampled first (speed; it needs no motion
     /// invariance, its frame is the robot's).
-    fn gtd_frame(
+    pub(crate) fn gtd_frame(
         &self,
         finite: Cow<[DVec3]>,
         source: Source,
@@ -590,7 +591,11 @@ impl Pipeline {
         Ok((frame, diagnostics, terrain))
     }
 
-    fn targets(&self, d: &mut Detection, clock: &mut Clock) -> Result<(), PipelineError> {
+    pub(crate) fn targets(
+        &self,
+        d: &mut Detection,
+        clock: &mut Clock,
+    ) -> Result<(), PipelineError> {
         let c = &self.config;
         let cs = c.grid.voxel_size;
         let params = CurvatureParams {
@@ -647,6 +652,27 @@ impl Pipeline {
         d.combined =
             gtd_convex::combined_points(&pivots, &gp, &excluded, &peaks, threshold, distance)
                 .map_err(stage_failed("combined criterion"))?;
+        d.curvature = Some(curvature);
+        self.cluster(d)?;
+        clock.lap("targets");
+        Ok(())
+    }
+
+    /// Stage 9's clustering: the targets of `d.combined` (or of the graspable pivots, by the
+    /// criterion), ranked, with the best voxel and its pose. Reads only the pivots, their
+    /// scores, flags and grasp poses, and the frame, so it runs as well on a map stitched
+    /// from tiles (docs/METHOD.md "Tiles").
+    pub(crate) fn cluster(&self, d: &mut Detection) -> Result<(), PipelineError> {
+        let c = &self.config;
+        let pivots: Vec<DVec3> = d.scores.iter().map(|s| d.grid.centre(s.index)).collect();
+        let gp: Vec<f64> = d.scores.iter().map(|s| s.graspability).collect();
+        let threshold = c.matching.graspability_threshold;
+        let excluded: Vec<bool> = d
+            .ground
+            .iter()
+            .zip(&d.interpolated)
+            .map(|(&g, &i)| g || i)
+            .collect();
         let candidates: Vec<usize> = match c.curvature.criterion {
             Criterion::Combined => d.combined.clone(),
             Criterion::Graspability => (0..gp.len())
@@ -697,8 +723,6 @@ impl Pipeline {
                 }),
             })
             .collect();
-        d.curvature = Some(curvature);
-        clock.lap("targets");
         Ok(())
     }
 }

@@ -337,6 +337,15 @@ impl Report {
                     cell: Some(g.cell()),
                     cells: Some([g.dims().0, g.dims().1]),
                 },
+                // A map stitched from tiles (docs/METHOD.md "Tiles"): one surface per tile,
+                // on one lattice of cells.
+                None if d.method == gtd_pipeline::Method::Gtd => GroundReport {
+                    rule: "local ground surface".into(),
+                    threshold: None,
+                    clearance: c.ground_clearance().ok(),
+                    cell: Some(c.ground_cell()),
+                    cells: None,
+                },
                 None => GroundReport {
                     rule: "zero-plane threshold".into(),
                     threshold: Some(c.matching.ground_threshold),

@@ -88,7 +88,10 @@ pub enum VoxelError {
 /// Bit-packed occupancy grid. See the [crate docs](crate) for the memory layout.
 #[derive(Clone, PartialEq)]
 pub struct VoxelGrid {
+    /// The lattice anchor: voxel `[0, 0, 0]`'s corner is `origin + offset·voxel_size`.
     origin: DVec3,
+    /// Lattice index of voxel `[0, 0, 0]` (all zero except for [`VoxelGrid::from_points_in`]).
+    offset: [i64; 3],
     voxel_size: f64,
     dims: [usize; 3],
     bits: BitVec<u64, Lsb0>,
@@ -99,6 +102,7 @@ impl std::fmt::Debug for VoxelGrid {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("VoxelGrid")
             .field("origin", &self.origin)
+            .field("offset", &self.offset)
             .field("voxel_size", &self.voxel_size)
             .field("dims", &self.dims)
             .field("solid_count", &self.solid_count())
@@ -196,6 +200,104 @@ impl VoxelGrid {
         Ok(grid)
     }
 
+    /// Voxelizes `points` on the lattice of voxels `anchor + (g + [0, 1))·voxel_size`, keeping
+    /// only the lattice cells `lo ≤ g ≤ hi` (per axis, inclusive): the grid is that box of the
+    /// lattice, whatever the points' extent, and points outside it are left out. A point sets
+    /// lattice cell `g = floor((p − anchor)/voxel_size)` — the arithmetic of
+    /// [`VoxelGrid::from_points`] with `anchor` for the minimum — so grids of different boxes of
+    /// one lattice agree voxel for voxel, and [`VoxelGrid::centre`] of a cell is bit-identical
+    /// in every box that holds it (the tiles of a large map, docs/METHOD.md "Tiles").
+    ///
+    /// ```rust
+    /// use glam::DVec3;
+    /// use gtd_voxel::VoxelGrid;
+    /// let points = [DVec3::new(0.25, 0.05, 0.05), DVec3::new(0.95, 0.05, 0.05)];
+    /// let whole = VoxelGrid::from_points_in(&points, 0.1, 1000, DVec3::ZERO, [0; 3], [9, 0, 0])?;
+    /// let part = VoxelGrid::from_points_in(&points, 0.1, 1000, DVec3::ZERO, [5, 0, 0], [9, 0, 0])?;
+    /// assert_eq!(part.dims(), [5, 1, 1]);
+    /// assert_eq!(part.offset(), [5, 0, 0]);
+    /// assert_eq!(part.iter_solid().collect::<Vec<_>>(), vec![[4, 0, 0]]);
+    /// assert_eq!(part.centre([4, 0, 0]), whole.centre([9, 0, 0]));
+    /// # Ok::<(), gtd_voxel::VoxelError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`VoxelError::NonFinitePoint`], [`VoxelError::InvalidVoxelSize`],
+    /// [`VoxelError::NonFiniteOrigin`], [`VoxelError::BudgetExceeded`] (also for `hi < lo`),
+    /// [`VoxelError::AllocationFailed`].
+    pub fn from_points_in(
+        points: &[DVec3],
+        voxel_size: f64,
+        cell_budget: u64,
+        anchor: DVec3,
+        lo: [i64; 3],
+        hi: [i64; 3],
+    ) -> Result<Self, VoxelError> {
+        check_voxel_size(voxel_size)?;
+        if !anchor.is_finite() {
+            return Err(VoxelError::NonFiniteOrigin(anchor));
+        }
+        let span = |a: usize| {
+            hi[a]
+                .checked_sub(lo[a])
+                .and_then(|d| u64::try_from(d).ok())
+                .map_or(0, |d| d.saturating_add(1))
+        };
+        let dims = [span(0), span(1), span(2)];
+        let cells = checked_cells(dims, cell_budget)?;
+        if cells == 0 {
+            return Err(VoxelError::BudgetExceeded {
+                dims,
+                budget: cell_budget,
+            });
+        }
+        let dims_usize = dims.map(|d| d as usize);
+        let mut grid = Self::allocate(anchor, voxel_size, dims_usize, cells)?;
+        grid.offset = lo;
+        for (index, &point) in points.iter().enumerate() {
+            if !point.is_finite() {
+                return Err(VoxelError::NonFinitePoint { index, point });
+            }
+            let rel = ((point - anchor) / voxel_size).floor();
+            let g = [rel.x as i64, rel.y as i64, rel.z as i64];
+            let inside = (0..3).all(|a| g[a] >= lo[a] && g[a] <= hi[a]);
+            if inside {
+                let l = [0, 1, 2].map(|a| (g[a] - lo[a]) as usize);
+                let n = l[0] + dims_usize[0] * (l[1] + dims_usize[1] * l[2]);
+                grid.bits.set(n, true);
+            }
+        }
+        Ok(grid)
+    }
+
+    /// An all-empty grid on the same lattice and box as `self` (same anchor, offset, voxel
+    /// size and dimensions).
+    ///
+    /// # Errors
+    /// [`VoxelError::BudgetExceeded`] (before allocating), [`VoxelError::AllocationFailed`].
+    pub fn empty_like(&self, cell_budget: u64) -> Result<Self, VoxelError> {
+        let cells = checked_cells(self.dims.map(|d| d as u64), cell_budget)?;
+        let mut grid = Self::allocate(self.origin, self.voxel_size, self.dims, cells)?;
+        grid.offset = self.offset;
+        Ok(grid)
+    }
+
+    /// Lattice index of voxel `[0, 0, 0]`: `[0, 0, 0]` except for grids made by
+    /// [`VoxelGrid::from_points_in`], whose voxel `index` is lattice cell `index + offset`.
+    pub fn offset(&self) -> [i64; 3] {
+        self.offset
+    }
+
+    /// The lattice anchor (equal to [`VoxelGrid::origin`] when the offset is zero).
+    pub fn anchor(&self) -> DVec3 {
+        self.origin
+    }
+
+    /// The lattice cell of voxel `index`: `index + offset`.
+    pub fn lattice_index(&self, index: [usize; 3]) -> [i64; 3] {
+        [0, 1, 2].map(|a| index[a] as i64 + self.offset[a])
+    }
+
     /// An all-empty grid with the given geometry.
     ///
     /// ```rust
@@ -242,6 +344,7 @@ impl VoxelGrid {
         bits.truncate(cells);
         Ok(Self {
             origin,
+            offset: [0; 3],
             voxel_size,
             dims,
             bits,
@@ -255,7 +358,15 @@ impl VoxelGrid {
 
     /// World position of the grid's minimum corner (corner of voxel `[0, 0, 0]`).
     pub fn origin(&self) -> DVec3 {
-        self.origin
+        if self.offset == [0; 3] {
+            return self.origin;
+        }
+        let o = DVec3::new(
+            self.offset[0] as f64,
+            self.offset[1] as f64,
+            self.offset[2] as f64,
+        );
+        self.origin + o * self.voxel_size
     }
 
     /// Voxel edge length (m).
@@ -322,16 +433,26 @@ impl VoxelGrid {
         })
     }
 
-    /// Centre of voxel `index`: `origin + (index + 0.5)·voxel_size` (not range-checked).
+    /// Centre of voxel `index`: `origin + (index + 0.5)·voxel_size` (not range-checked); for a
+    /// grid with an [offset](VoxelGrid::offset), `anchor + (index + offset + 0.5)·voxel_size`.
     pub fn centre(&self, index: [usize; 3]) -> DVec3 {
-        let idx = DVec3::new(index[0] as f64, index[1] as f64, index[2] as f64);
+        let g = |a: usize| (index[a] as i64 + self.offset[a]) as f64;
+        let idx = DVec3::new(g(0), g(1), g(2));
         self.origin + (idx + 0.5) * self.voxel_size
     }
 
-    /// Voxel containing `p` (`floor((p − origin)/voxel_size)`), `None` outside the grid or for
-    /// a non-finite `p`.
+    /// Voxel containing `p` (`floor((p − origin)/voxel_size)`; with an offset, the lattice cell
+    /// `floor((p − anchor)/voxel_size)` minus the offset), `None` outside the grid or for a
+    /// non-finite `p`.
     pub fn index_of(&self, p: DVec3) -> Option<[usize; 3]> {
-        let rel = ((p - self.origin) / self.voxel_size).floor();
+        let mut rel = ((p - self.origin) / self.voxel_size).floor();
+        if self.offset != [0; 3] {
+            if !rel.is_finite() {
+                return None;
+            }
+            let l = [0, 1, 2].map(|a| [rel.x, rel.y, rel.z][a] as i64 - self.offset[a]);
+            rel = DVec3::new(l[0] as f64, l[1] as f64, l[2] as f64);
+        }
         if !rel.is_finite() || rel.min_element() < 0.0 {
             return None;
         }
@@ -472,6 +593,30 @@ mod tests {
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// A box of the lattice holds exactly the whole grid's cells inside it, at bit-identical
+        /// centres, and `index_of` finds them.
+        #[test]
+        fn boxes_of_one_lattice_agree(points in cloud(), cs in 0.05..0.5f64, cut in 0.0..1.0f64) {
+            let anchor = DVec3::splat(-2.5);
+            let hi_all = [(5.0 / cs) as i64, (5.0 / cs) as i64, (2.0 / cs) as i64];
+            let whole = VoxelGrid::from_points_in(&points, cs, DEFAULT_CELL_BUDGET, anchor, [0; 3], hi_all).unwrap();
+            let lo = [(cut * hi_all[0] as f64) as i64, 0, 0];
+            let part = VoxelGrid::from_points_in(&points, cs, DEFAULT_CELL_BUDGET, anchor, lo, hi_all).unwrap();
+            let from_whole: Vec<[i64; 3]> = whole
+                .iter_solid()
+                .map(|c| whole.lattice_index(c))
+                .filter(|g| g[0] >= lo[0])
+                .collect();
+            let from_part: Vec<[i64; 3]> = part.iter_solid().map(|c| part.lattice_index(c)).collect();
+            prop_assert_eq!(&from_whole, &from_part);
+            for c in part.iter_solid() {
+                let g = part.lattice_index(c);
+                let w = [g[0] as usize, g[1] as usize, g[2] as usize];
+                prop_assert_eq!(part.centre(c).to_array().map(f64::to_bits), whole.centre(w).to_array().map(f64::to_bits));
+                prop_assert_eq!(part.index_of(part.centre(c)), Some(c));
+            }
+        }
 
         #[test]
         fn from_points_round_trip(points in cloud(), cs in 0.05..0.5f64) {

@@ -1,0 +1,127 @@
+//! `gtd detect --tile` (docs/METHOD.md "Tiles"): one stitched map and target list whose
+//! bytes do not depend on the tile size (every tiling equals the untiled run in the map's
+//! context), and `--max-memory` refusing a tile that cannot fit.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use gtd_test_support::SplitMix64;
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gtd-tiles-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A 4 m × 3 m field at ~2 cm with 24 domes, as ASCII PCD.
+fn field_pcd(path: &Path) {
+    let mut rng = SplitMix64::new(5);
+    let domes: Vec<(f64, f64, f64)> = (0..24)
+        .map(|_| {
+            (
+                rng.range(0.2, 3.8),
+                rng.range(0.2, 2.8),
+                rng.range(0.08, 0.2),
+            )
+        })
+        .collect();
+    let mut body = String::new();
+    let mut n = 0;
+    for i in 0..200 {
+        for j in 0..150 {
+            let x = (f64::from(i) + rng.uniform()) * 0.02;
+            let y = (f64::from(j) + rng.uniform()) * 0.02;
+            let top = domes
+                .iter()
+                .map(|&(cx, cy, r)| {
+                    (r * r - (x - cx).powi(2) - (y - cy).powi(2))
+                        .max(0.0)
+                        .sqrt()
+                })
+                .fold(0.0, f64::max);
+            let z = 0.02 * x + top + 0.001 * rng.uniform();
+            body.push_str(&format!("{x:.5} {y:.5} {z:.5}\n"));
+            n += 1;
+        }
+    }
+    let header = format!(
+        "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA ascii\n"
+    );
+    std::fs::write(path, header + &body).unwrap();
+}
+
+fn gtd(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gtd"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn tiled_outputs_do_not_depend_on_the_tile_size() {
+    let d = dir("sizes");
+    let cloud = d.join("field.pcd");
+    field_pcd(&cloud);
+    let config = d.join("tiles.toml");
+    std::fs::write(
+        &config,
+        "preset = \"scenario4-prescan\"\n[grid]\nvoxel_size = 0.02\n[ground]\nwindow = 0.2\n",
+    )
+    .unwrap();
+    let run = |tile: &str, out: &str| {
+        let out = d.join(out);
+        let o = gtd(&[
+            "detect",
+            cloud.to_str().unwrap(),
+            "--config",
+            config.to_str().unwrap(),
+            "--tile",
+            tile,
+            "--halo",
+            "auto",
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let small = run("1.5", "small");
+    let large = run("6", "large");
+    for file in [
+        "targets.csv",
+        "targets.json",
+        "graspability_map.ply",
+        "graspable_points.csv",
+    ] {
+        let a = std::fs::read(small.join(file)).unwrap();
+        let b = std::fs::read(large.join(file)).unwrap();
+        assert!(a == b, "{file} differs between tiles of 1.5 m and 6 m");
+    }
+    let targets = std::fs::read_to_string(small.join("targets.csv")).unwrap();
+    assert!(targets.lines().count() > 3, "{targets}");
+    let report = std::fs::read_to_string(small.join("report.json")).unwrap();
+    assert!(report.contains("local ground surface"));
+
+    // A tile that cannot fit is refused before any output is written.
+    let refused = d.join("refused");
+    let o = gtd(&[
+        "detect",
+        cloud.to_str().unwrap(),
+        "--config",
+        config.to_str().unwrap(),
+        "--tile",
+        "1.5",
+        "--max-memory",
+        "64K",
+        "-q",
+        "-o",
+        refused.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--max-memory"));
+    assert!(!refused.join("targets.csv").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
