@@ -37,6 +37,7 @@ mod error;
 mod lzf;
 mod pcd;
 mod ply;
+mod stream;
 
 use std::path::Path;
 
@@ -48,12 +49,14 @@ pub use depth_png::{
 };
 pub use error::{IoError, WithPath};
 pub use lzf::LzfError;
+pub use pcd::PcdStream;
 pub use pcd::MAX_PCD_UNCOMPRESSED_BYTES;
 pub use pcd::{
     read_pcd, read_pcd_file, write_pcd, write_pcd_with, write_pcd_with_options, PcdFormat,
     PcdWriteOptions,
 };
-pub use ply::{read_ply, read_ply_cloud, read_ply_file, write_ply, PlyFormat, PlyTable};
+pub use ply::{read_ply, read_ply_cloud, read_ply_file, write_ply, PlyFormat, PlyStream, PlyTable};
+pub use stream::{open_point_source, PointSource};
 
 /// The acquisition viewpoint a PCD file declares (`VIEWPOINT tx ty tz qw qx qy qz`):
 /// the sensor pose in the cloud's frame.

@@ -1880,3 +1880,260 @@ mod tests {
         assert!(!c.is_empty());
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Streaming (docs/METHOD.md "Tiles")
+
+/// Most header bytes a streamed PCD may have.
+const STREAM_HEADER_BYTES: usize = 1 << 20;
+
+/// Where x, y, z sit in a record: byte offset and type (binary), token index and type (ascii).
+#[derive(Debug, Clone, Copy)]
+struct XyzSlot {
+    offset: usize,
+    token: usize,
+    ty: PcdType,
+}
+
+/// How a streamed PCD is decoded.
+#[derive(Debug)]
+enum PcdStreamKind {
+    /// Fixed-size records from the data start.
+    Binary { record: usize, slots: [XyzSlot; 3] },
+    /// One point per non-empty line.
+    Ascii { slots: [XyzSlot; 3] },
+    /// Decoded whole on open (LZF blocks per field cannot be cut into point chunks).
+    Whole { points: Vec<DVec3>, at: usize },
+}
+
+/// A PCD file read in chunks of points: `binary` and `ascii` data are streamed from the file
+/// (memory: one chunk), `binary_compressed` is decoded whole when opened. Non-finite points
+/// are dropped and counted ([`crate::PointSource::dropped_non_finite`]).
+#[derive(Debug)]
+pub struct PcdStream {
+    path: std::path::PathBuf,
+    kind: PcdStreamKind,
+    data_start: usize,
+    points: usize,
+    reader: Option<std::io::BufReader<std::fs::File>>,
+    read: usize,
+    dropped: usize,
+    line: usize,
+    header_lines: usize,
+    f32_coordinates: bool,
+}
+
+impl PcdStream {
+    /// Opens `path` and parses its header (at most 1 MiB); `POINTS` above `limits.max_points`
+    /// is refused.
+    ///
+    /// # Errors
+    /// Any header error of [`read_pcd`], [`IoError::OverBudget`], an I/O error; all name the
+    /// file.
+    pub fn open(path: &Path, limits: &ReadLimits) -> Result<Self, IoError> {
+        Self::open_inner(path, limits).with_path(path)
+    }
+
+    fn open_inner(path: &Path, limits: &ReadLimits) -> Result<Self, IoError> {
+        use std::io::Read;
+        let file = std::fs::File::open(path)?;
+        let mut prefix = Vec::new();
+        file.take(STREAM_HEADER_BYTES as u64)
+            .read_to_end(&mut prefix)?;
+        let header = parse_header(&prefix)?;
+        limits.check_points("PCD POINTS", header.points as u64)?;
+        let mut offset = 0usize;
+        let mut token = 0usize;
+        let mut places = Vec::with_capacity(header.fields.len());
+        for f in &header.fields {
+            places.push((offset, token));
+            offset += f.bytes();
+            // PCL leaves padding out of ascii data only when written by PCL; the reader's
+            // ascii decoder counts every declared value, and so does this.
+            token += f.count;
+        }
+        let slot = |axis: usize| -> Result<XyzSlot, IoError> {
+            let i = header.xyz[axis];
+            let (f, &(offset, token)) = header
+                .fields
+                .get(i)
+                .zip(places.get(i))
+                .ok_or_else(|| field_err(["x", "y", "z"][axis], "missing"))?;
+            Ok(XyzSlot {
+                offset,
+                token,
+                ty: f.ty,
+            })
+        };
+        let slots = [slot(0)?, slot(1)?, slot(2)?];
+        let f32_coordinates = slots
+            .iter()
+            .any(|s| s.ty.kind == Kind::Float && s.ty.size == 4);
+        let kind = match header.data {
+            DataKind::Binary => PcdStreamKind::Binary {
+                record: offset,
+                slots,
+            },
+            DataKind::Ascii => PcdStreamKind::Ascii { slots },
+            DataKind::BinaryCompressed => {
+                let cloud = read_pcd_file(path)?;
+                PcdStreamKind::Whole {
+                    points: cloud.points,
+                    at: 0,
+                }
+            }
+        };
+        let mut stream = Self {
+            path: path.to_path_buf(),
+            kind,
+            data_start: header.data_start,
+            points: header.points,
+            reader: None,
+            read: 0,
+            dropped: 0,
+            line: 0,
+            header_lines: header.header_lines,
+            f32_coordinates,
+        };
+        stream.rewind_inner()?;
+        Ok(stream)
+    }
+
+    /// Whether any coordinate is stored as 32-bit float.
+    pub fn f32_coordinates(&self) -> bool {
+        self.f32_coordinates
+    }
+
+    fn rewind_inner(&mut self) -> Result<(), IoError> {
+        use std::io::{Seek, SeekFrom};
+        self.read = 0;
+        self.dropped = 0;
+        self.line = self.header_lines;
+        match &mut self.kind {
+            PcdStreamKind::Whole { at, .. } => {
+                *at = 0;
+                self.reader = None;
+            }
+            _ => {
+                let mut file = std::fs::File::open(&self.path)?;
+                file.seek(SeekFrom::Start(self.data_start as u64))?;
+                self.reader = Some(std::io::BufReader::with_capacity(1 << 20, file));
+            }
+        }
+        Ok(())
+    }
+
+    fn chunk_inner(&mut self, max: usize, out: &mut Vec<DVec3>) -> Result<usize, IoError> {
+        use std::io::{BufRead, Read};
+        let want = max.min(self.points.saturating_sub(self.read));
+        let before = out.len();
+        match &mut self.kind {
+            PcdStreamKind::Whole { points, at } => {
+                let end = (*at + max).min(points.len());
+                out.extend_from_slice(points.get(*at..end).unwrap_or_default());
+                *at = end;
+                return Ok(out.len() - before);
+            }
+            PcdStreamKind::Binary { record, slots } => {
+                let (record, slots) = (*record, *slots);
+                let Some(reader) = self.reader.as_mut() else {
+                    return Ok(0);
+                };
+                if record == 0 || want == 0 {
+                    return Ok(0);
+                }
+                let mut buf = vec![0u8; want * record];
+                reader.read_exact(&mut buf).map_err(|e| {
+                    data_err(
+                        DataKind::Binary,
+                        format!(
+                            "truncated after {} of {} points ({e})",
+                            self.read, self.points
+                        ),
+                    )
+                })?;
+                for rec in buf.chunks_exact(record) {
+                    let v = |s: XyzSlot| rec.get(s.offset..).and_then(|b| s.ty.decode_le(b));
+                    let p = match (v(slots[0]), v(slots[1]), v(slots[2])) {
+                        (Some(x), Some(y), Some(z)) => DVec3::new(x, y, z),
+                        _ => return Err(data_err(DataKind::Binary, "record too short")),
+                    };
+                    if p.is_finite() {
+                        out.push(p);
+                    } else {
+                        self.dropped += 1;
+                    }
+                }
+                self.read += want;
+            }
+            PcdStreamKind::Ascii { slots } => {
+                let slots = *slots;
+                let Some(reader) = self.reader.as_mut() else {
+                    return Ok(0);
+                };
+                let mut text = String::new();
+                let mut taken = 0usize;
+                while taken < want {
+                    text.clear();
+                    if reader.read_line(&mut text)? == 0 {
+                        return Err(data_err(
+                            DataKind::Ascii,
+                            format!("{} points declared, {} present", self.points, self.read),
+                        ));
+                    }
+                    self.line += 1;
+                    if text.trim().is_empty() {
+                        continue;
+                    }
+                    let tokens: Vec<&str> = text.split_ascii_whitespace().collect();
+                    let v = |s: XyzSlot| tokens.get(s.token).and_then(|t| s.ty.parse_ascii(t));
+                    let p = match (v(slots[0]), v(slots[1]), v(slots[2])) {
+                        (Some(x), Some(y), Some(z)) => DVec3::new(x, y, z),
+                        _ => {
+                            return Err(data_err(
+                                DataKind::Ascii,
+                                format!("line {}: x, y or z missing or not a number", self.line),
+                            ))
+                        }
+                    };
+                    if p.is_finite() {
+                        out.push(p);
+                    } else {
+                        self.dropped += 1;
+                    }
+                    taken += 1;
+                    self.read += 1;
+                }
+            }
+        }
+        Ok(out.len() - before)
+    }
+}
+
+impl crate::PointSource for PcdStream {
+    fn declared_points(&self) -> Option<u64> {
+        Some(self.points as u64)
+    }
+    fn read_chunk(&mut self, max: usize, out: &mut Vec<DVec3>) -> Result<usize, IoError> {
+        // Non-finite points are dropped, so a chunk may come back short: read on until it
+        // holds a point or the data ends.
+        loop {
+            let before = self.read;
+            let got = self.chunk_inner(max, out).map_err(|e| IoError::WithPath {
+                path: self.path.clone(),
+                source: Box::new(e),
+            })?;
+            let whole = matches!(self.kind, PcdStreamKind::Whole { .. });
+            if got > 0 || whole || self.read == before {
+                return Ok(got);
+            }
+        }
+    }
+    fn rewind(&mut self) -> Result<(), IoError> {
+        let path = self.path.clone();
+        self.rewind_inner().with_path(&path)
+    }
+    fn dropped_non_finite(&self) -> usize {
+        self.dropped
+    }
+}

@@ -1021,3 +1021,225 @@ element vertex 2\nproperty float x\nproperty float y\nproperty float z\nproperty
         assert_eq!(err.path(), Some(Path::new("/nonexistent/x.ply")));
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Streaming (docs/METHOD.md "Tiles")
+
+/// Decodes one scalar from the front of `b`.
+fn decode_scalar(ty: ScalarType, b: &[u8], big: bool) -> Option<f64> {
+    fn arr<const N: usize>(b: &[u8], big: bool) -> Option<[u8; N]> {
+        let mut a: [u8; N] = b.get(..N)?.try_into().ok()?;
+        if big {
+            a.reverse();
+        }
+        Some(a)
+    }
+    Some(match ty {
+        ScalarType::I8 => f64::from(i8::from_le_bytes(arr(b, big)?)),
+        ScalarType::U8 => f64::from(u8::from_le_bytes(arr(b, big)?)),
+        ScalarType::I16 => f64::from(i16::from_le_bytes(arr(b, big)?)),
+        ScalarType::U16 => f64::from(u16::from_le_bytes(arr(b, big)?)),
+        ScalarType::I32 => f64::from(i32::from_le_bytes(arr(b, big)?)),
+        ScalarType::U32 => f64::from(u32::from_le_bytes(arr(b, big)?)),
+        ScalarType::F32 => f64::from(f32::from_le_bytes(arr(b, big)?)),
+        ScalarType::F64 => f64::from_le_bytes(arr(b, big)?),
+    })
+}
+
+/// A PLY file read in chunks of vertices. Streamed from the file when `vertex` is the first
+/// element and has only scalar properties (the common point-cloud layout, any encoding);
+/// other layouts are decoded whole when opened. Non-finite points are dropped and counted.
+#[derive(Debug)]
+pub struct PlyStream {
+    path: std::path::PathBuf,
+    encoding: Encoding,
+    data_start: usize,
+    vertices: usize,
+    /// (byte offset, property index, type) of x, y, z.
+    slots: [(usize, usize, ScalarType); 3],
+    record: usize,
+    whole: Option<Vec<DVec3>>,
+    reader: Option<std::io::BufReader<std::fs::File>>,
+    read: usize,
+    dropped: usize,
+}
+
+impl PlyStream {
+    /// Opens `path` and parses its header (at most 1 MiB); a vertex count above
+    /// `limits.max_points` is refused.
+    ///
+    /// # Errors
+    /// Any header error of [`read_ply`], [`IoError::OverBudget`], an I/O error; all name the
+    /// file.
+    pub fn open(path: &Path, limits: &ReadLimits) -> Result<Self, IoError> {
+        Self::open_inner(path, limits).with_path(path)
+    }
+
+    fn open_inner(path: &Path, limits: &ReadLimits) -> Result<Self, IoError> {
+        use std::io::Read;
+        let file = std::fs::File::open(path)?;
+        let mut prefix = Vec::new();
+        file.take(1 << 20).read_to_end(&mut prefix)?;
+        let header = parse_header(&prefix)?;
+        let first = header
+            .elements
+            .first()
+            .ok_or_else(|| header_err(1, "no element"))?;
+        let streamable = first.name == "vertex" && first.fixed_row_size().is_some();
+        let count = header
+            .elements
+            .iter()
+            .find(|e| e.name == "vertex")
+            .map_or(0, |e| e.count);
+        limits.check_points("PLY vertex count", count as u64)?;
+        let mut slots = [(0usize, 0usize, ScalarType::F32); 3];
+        let mut found = [false; 3];
+        let mut offset = 0usize;
+        for (i, p) in first.properties.iter().enumerate() {
+            if let Property::Scalar { name, ty } = p {
+                if let Some(axis) = ["x", "y", "z"].iter().position(|a| a == name) {
+                    slots[axis] = (offset, i, *ty);
+                    found[axis] = true;
+                }
+                offset += ty.size();
+            }
+        }
+        let mut stream = Self {
+            path: path.to_path_buf(),
+            encoding: header.encoding,
+            data_start: header.data_start,
+            vertices: count,
+            slots,
+            record: offset,
+            whole: None,
+            reader: None,
+            read: 0,
+            dropped: 0,
+        };
+        if !(streamable && found.iter().all(|f| *f)) {
+            stream.whole = Some(read_ply_file(path)?.points);
+        }
+        stream.rewind_inner()?;
+        Ok(stream)
+    }
+
+    fn rewind_inner(&mut self) -> Result<(), IoError> {
+        use std::io::{Seek, SeekFrom};
+        self.read = 0;
+        self.dropped = 0;
+        if self.whole.is_none() {
+            let mut file = std::fs::File::open(&self.path)?;
+            file.seek(SeekFrom::Start(self.data_start as u64))?;
+            self.reader = Some(std::io::BufReader::with_capacity(1 << 20, file));
+        }
+        Ok(())
+    }
+
+    fn chunk_inner(&mut self, max: usize, out: &mut Vec<DVec3>) -> Result<usize, IoError> {
+        use std::io::{BufRead, Read};
+        let before = out.len();
+        if let Some(points) = &self.whole {
+            let end = (self.read + max).min(points.len());
+            out.extend_from_slice(points.get(self.read..end).unwrap_or_default());
+            self.read = end;
+            return Ok(out.len() - before);
+        }
+        let want = max.min(self.vertices.saturating_sub(self.read));
+        let Some(reader) = self.reader.as_mut() else {
+            return Ok(0);
+        };
+        if want == 0 {
+            return Ok(0);
+        }
+        let mut push = |p: DVec3, dropped: &mut usize| {
+            if p.is_finite() {
+                out.push(p);
+            } else {
+                *dropped += 1;
+            }
+        };
+        match self.encoding {
+            Encoding::Ascii => {
+                let mut line = String::new();
+                let mut taken = 0;
+                while taken < want {
+                    line.clear();
+                    if reader.read_line(&mut line)? == 0 {
+                        return Err(data_err(
+                            "vertex",
+                            format!("{} vertices declared, {} present", self.vertices, self.read),
+                        ));
+                    }
+                    if line.trim().is_empty() {
+                        continue;
+                    }
+                    let tokens: Vec<&str> = line.split_ascii_whitespace().collect();
+                    let v = |axis: usize| {
+                        tokens
+                            .get(self.slots[axis].1)
+                            .and_then(|t| t.parse::<f64>().ok())
+                    };
+                    let (Some(x), Some(y), Some(z)) = (v(0), v(1), v(2)) else {
+                        return Err(data_err(
+                            "vertex",
+                            format!("vertex {}: x, y or z missing or not a number", self.read),
+                        ));
+                    };
+                    push(DVec3::new(x, y, z), &mut self.dropped);
+                    taken += 1;
+                    self.read += 1;
+                }
+            }
+            Encoding::LittleEndian | Encoding::BigEndian => {
+                let big = self.encoding == Encoding::BigEndian;
+                let mut buf = vec![0u8; want * self.record];
+                reader.read_exact(&mut buf).map_err(|e| {
+                    data_err(
+                        "vertex",
+                        format!(
+                            "truncated after {} of {} vertices ({e})",
+                            self.read, self.vertices
+                        ),
+                    )
+                })?;
+                for rec in buf.chunks_exact(self.record.max(1)) {
+                    let v = |axis: usize| {
+                        let (off, _, ty) = self.slots[axis];
+                        rec.get(off..).and_then(|b| decode_scalar(ty, b, big))
+                    };
+                    let (Some(x), Some(y), Some(z)) = (v(0), v(1), v(2)) else {
+                        return Err(data_err("vertex", "record too short"));
+                    };
+                    push(DVec3::new(x, y, z), &mut self.dropped);
+                }
+                self.read += want;
+            }
+        }
+        Ok(out.len() - before)
+    }
+}
+
+impl crate::PointSource for PlyStream {
+    fn declared_points(&self) -> Option<u64> {
+        Some(self.vertices as u64)
+    }
+    fn read_chunk(&mut self, max: usize, out: &mut Vec<DVec3>) -> Result<usize, IoError> {
+        loop {
+            let before = self.read;
+            let got = self.chunk_inner(max, out).map_err(|e| IoError::WithPath {
+                path: self.path.clone(),
+                source: Box::new(e),
+            })?;
+            if got > 0 || self.read == before {
+                return Ok(got);
+            }
+        }
+    }
+    fn rewind(&mut self) -> Result<(), IoError> {
+        let path = self.path.clone();
+        self.rewind_inner().with_path(&path)
+    }
+    fn dropped_non_finite(&self) -> usize {
+        self.dropped
+    }
+}
