@@ -168,58 +168,18 @@ pub fn parse_bytes(text: &str) -> Result<u64, CliError> {
     Ok((value * scale as f64).min(u64::MAX as f64) as u64)
 }
 
-/// The tiled run of a cloud held in memory: context, plan, the tiles in plan order, stitch.
-fn run_tiled(
-    pipeline: &Pipeline,
-    a: &DetectArgs,
-    tile: f64,
-    points: &[DVec3],
-    progress: &crate::progress::Progress,
-) -> Result<Detection, CliError> {
-    let halo = match a.halo.trim() {
-        "auto" => pipeline.auto_halo(),
-        text => text
+/// The halo of `--halo`: `auto` or a length in metres.
+fn halo_of(pipeline: &Pipeline, text: &str) -> Result<f64, CliError> {
+    match text.trim() {
+        "auto" => Ok(pipeline.auto_halo()),
+        t => t
             .parse::<f64>()
             .ok()
             .filter(|h| h.is_finite() && *h >= 0.0)
             .ok_or_else(|| {
-                CliError::Usage(format!("--halo: `{text}` is neither auto nor a length ≥ 0"))
-            })?,
-    };
-    progress.set("terrain frame");
-    let ctx = pipeline.map_context(points)?;
-    let plan = gtd_pipeline::TilePlan::new(&ctx, tile, halo)
-        .map_err(|e| CliError::Usage(format!("--tile/--halo: {e}")))?;
-    if let Some(limit) = &a.max_memory {
-        let limit = parse_bytes(limit)?;
-        let cs = ctx.voxel_size;
-        let extent = |k: usize| (ctx.hi[k] - ctx.lo[k] + 1) as f64;
-        let area = extent(0) * extent(1);
-        let side = (plan.side + 2 * plan.halo) as f64;
-        let share = (side * side / area).min(1.0);
-        let box_points = (ctx.input_points as f64 * share).ceil();
-        let grid_bytes = side * side * extent(2) / 8.0;
-        let need = box_points * TILE_BYTES_PER_POINT as f64 + grid_bytes;
-        if need > limit as f64 {
-            return Err(CliError::Usage(format!(
-                "--max-memory {limit} B: a tile of {:.2} m with a halo of {:.2} m reads ~{box_points:.0} points and needs ~{need:.0} B; use a smaller --tile",
-                plan.side as f64 * cs,
-                plan.halo as f64 * cs
-            )));
-        }
+                CliError::Usage(format!("--halo: `{t}` is neither auto nor a length ≥ 0"))
+            }),
     }
-    let mut results = Vec::with_capacity(plan.tiles.len());
-    for (n, &t) in plan.tiles.iter().enumerate() {
-        progress.set(&format!("tile {}/{}", n + 1, plan.tiles.len()));
-        match pipeline.run_tile(&ctx, &plan, t, points) {
-            Ok(r) => results.push(r),
-            // A tile whose box holds no point (a corner of the map's extent) adds nothing.
-            Err(gtd_pipeline::PipelineError::Stage { stage: "tiles", .. }) => {}
-            Err(e) => return Err(e.into()),
-        }
-    }
-    progress.set("stitching");
-    Ok(pipeline.stitch(&ctx, results)?)
 }
 
 /// Builds the effective config: the preset (`--preset`, or the config file's `preset` key),
@@ -331,6 +291,16 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
     let read_start = Instant::now();
     let voxel_size = pipeline.config().grid.voxel_size;
     let (input_label, detection, reader_dropped, read_ms) = match (&a.cloud, &a.rig, &a.depth) {
+        (Some(path), None, None) if a.tile.is_some() => {
+            let tile = a.tile.unwrap_or_default();
+            let halo = halo_of(&pipeline, &a.halo)?;
+            let max_memory = a.max_memory.as_deref().map(parse_bytes).transpose()?;
+            let det = crate::tiled::run_streamed(
+                &pipeline, path, &limits, tile, halo, max_memory, &progress,
+            )?;
+            let read_ms = read_start.elapsed().as_secs_f64() * 1e3;
+            (path.display().to_string(), det, 0, read_ms)
+        }
         (Some(path), None, None) => {
             progress.set("reading cloud");
             let cloud = gtd_io::read_cloud_file_with(path, &limits)
@@ -339,12 +309,9 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
                 .map_err(|e| CliError::file(path, e))?;
             let read_ms = read_start.elapsed().as_secs_f64() * 1e3;
             progress.set("running pipeline");
-            let det = match a.tile {
-                Some(tile) => run_tiled(&pipeline, a, tile, &cloud.points, &progress)?,
-                None => pipeline
-                    .run(&cloud.points)
-                    .map_err(|e| CliError::file(path, e))?,
-            };
+            let det = pipeline
+                .run(&cloud.points)
+                .map_err(|e| CliError::file(path, e))?;
             (
                 path.display().to_string(),
                 det,

@@ -15,6 +15,7 @@ pub mod progress;
 pub mod render_cmd;
 pub mod rig_file;
 pub mod scenario;
+pub mod tiled;
 
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -42,7 +42,7 @@ pub use config::{
 };
 pub use gtd_grasp::{GraspFit, GraspPose, GraspScore};
 pub use run::{Detection, Pipeline, StageTime, TargetPose, TargetReport, NOT_EVALUATED};
-pub use tiles::{ExtentAccumulator, MapContext, Tile, TilePlan, TileResult};
+pub use tiles::{ExtentAccumulator, FrameSample, MapContext, Tile, TilePlan, TileResult};
 
 /// Errors of the pipeline: a bad parameter, or a stage that refused its input.
 #[derive(Debug, thiserror::Error)]

@@ -120,6 +120,66 @@ impl ExtentAccumulator {
     }
 }
 
+/// A bounded subsample of a map for its terrain frame, fed chunk by chunk: one point per
+/// cube of side `leaf` (input frame), the centroid of the points in it (summed in input
+/// order). Memory: one entry per occupied cube, whatever the number of points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameSample {
+    leaf: f64,
+    cells: std::collections::HashMap<[i64; 3], (DVec3, u64)>,
+}
+
+impl FrameSample {
+    /// Default cube side \[m\]: 5 cm keeps ~400 points per m² of map.
+    pub const DEFAULT_LEAF: f64 = 0.05;
+
+    /// An empty sample with cubes of `leaf` metres (non-positive or non-finite: the default).
+    pub fn new(leaf: f64) -> Self {
+        let leaf = if leaf.is_finite() && leaf > 0.0 {
+            leaf
+        } else {
+            Self::DEFAULT_LEAF
+        };
+        Self {
+            leaf,
+            cells: std::collections::HashMap::new(),
+        }
+    }
+
+    /// Adds a chunk of input-frame points (non-finite ones are skipped).
+    pub fn add(&mut self, points: &[DVec3]) {
+        for &p in points.iter().filter(|p| p.is_finite()) {
+            let c = (p / self.leaf).floor();
+            let e = self
+                .cells
+                .entry([c.x as i64, c.y as i64, c.z as i64])
+                .or_insert((DVec3::ZERO, 0));
+            e.0 += p;
+            e.1 += 1;
+        }
+    }
+
+    /// The sample, sorted by cube (deterministic).
+    pub fn points(&self) -> Vec<DVec3> {
+        let mut cells: Vec<(&[i64; 3], &(DVec3, u64))> = self.cells.iter().collect();
+        cells.sort_by_key(|(k, _)| (k[2], k[1], k[0]));
+        cells
+            .into_iter()
+            .map(|(_, (sum, n))| *sum / *n as f64)
+            .collect()
+    }
+
+    /// Cubes occupied so far.
+    pub fn len(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// Whether no point was added.
+    pub fn is_empty(&self) -> bool {
+        self.cells.is_empty()
+    }
+}
+
 /// One tile: its interior, lattice cells `[ix·n, (ix+1)·n) × [iy·n, (iy+1)·n)` in x-y (all of z),
 /// and the box it reads, the interior grown by the halo and clipped to the map's extent.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -310,6 +370,32 @@ impl Pipeline {
         let mut extent = ExtentAccumulator::default();
         extent.add(&frame, cloud);
         MapContext::new(frame, diagnostics, self.config.grid.voxel_size, &extent)
+    }
+
+    /// The terrain frame of a map from a sample of it (e.g. [`FrameSample::points`]): the
+    /// same frame rule and lower-envelope refit as [`Pipeline::run`], on the sample. Then
+    /// [`MapContext::new`] with the map's extent in that frame.
+    ///
+    /// # Errors
+    /// Those of the frame stages; [`PipelineError::Parameter`] as [`Pipeline::map_context`].
+    pub fn frame_from_sample(
+        &self,
+        sample: &[DVec3],
+    ) -> Result<(TerrainFrame, FrameDiagnostics), PipelineError> {
+        self.check_tileable()?;
+        if sample.is_empty() {
+            return Err(PipelineError::Stage {
+                stage: "input",
+                message: "no finite point in the frame sample".into(),
+            });
+        }
+        let mut clock = Clock::new();
+        let (frame, diagnostics, _) = self.gtd_frame(
+            std::borrow::Cow::Borrowed(sample),
+            Source::Cloud,
+            &mut clock,
+        )?;
+        Ok((frame, diagnostics))
     }
 
     fn check_tileable(&self) -> Result<(), PipelineError> {

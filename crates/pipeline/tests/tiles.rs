@@ -217,3 +217,43 @@ fn tiles_refuse_interpolation_and_method_thesis() {
     c.method = Method::Thesis;
     assert!(Pipeline::new(c).unwrap().map_context(&cloud).is_err());
 }
+
+/// The frame of a bounded subsample (one centroid per 5 cm cube) is close to the full-cloud
+/// frame, and a map context built on it is as good a reference: its tiles equal its untiled
+/// run.
+#[test]
+fn the_subsample_frame_is_close_to_the_full_frame_and_tiles_agree_in_it() {
+    let cloud = field(7);
+    let p = Pipeline::new(config()).unwrap();
+    let full = p.map_context(&cloud).unwrap();
+    let mut sample = gtd_pipeline::FrameSample::new(gtd_pipeline::FrameSample::DEFAULT_LEAF);
+    for chunk in cloud.chunks(4096) {
+        sample.add(chunk);
+    }
+    assert!(sample.len() < cloud.len() / 4, "{} cubes", sample.len());
+    let (frame, diagnostics) = p.frame_from_sample(&sample.points()).unwrap();
+    let mut extent = gtd_pipeline::ExtentAccumulator::default();
+    for chunk in cloud.chunks(4096) {
+        extent.add(&frame, chunk);
+    }
+    let ctx = MapContext::new(frame, diagnostics, 0.02, &extent).unwrap();
+    let angle = full
+        .frame
+        .z_axis()
+        .angle_between(ctx.frame.z_axis())
+        .to_degrees();
+    let dz: Vec<f64> = cloud
+        .iter()
+        .map(|&q| ctx.frame.to_terrain(q).z - full.frame.to_terrain(q).z)
+        .collect();
+    let mean = dz.iter().sum::<f64>() / dz.len() as f64;
+    let spread_mm = dz.iter().map(|d| (d - mean).abs()).fold(0.0, f64::max) * 1e3;
+    eprintln!("subsample frame vs full: {angle:.4}° tilt, {spread_mm:.2} mm height difference across the map, {:.2} mm offset", mean * 1e3);
+    assert!(angle < 0.2, "{angle}°");
+    assert!(spread_mm < 10.0, "{spread_mm} mm");
+
+    let untiled = p.run_in_context(&ctx, &cloud).unwrap();
+    let d = tiled(&p, &ctx, &cloud, 2.5, p.auto_halo(), false);
+    let diff = differences(&untiled, &d);
+    assert!(diff.is_empty(), "{diff:?}");
+}
