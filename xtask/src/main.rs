@@ -5,6 +5,8 @@
 //! - `fixtures check|regen` — golden fixtures of the primitive-shape scenario.
 //! - `bench [--quick] [--json FILE]` — per-stage and end-to-end timings.
 //! - `fuzz --seconds N` — run every fuzz target for N seconds.
+//! - `tiles [--points N] [--tile M]` — peak RSS of a tiled run on a generated field of N
+//!   points (default 20 M) against the untiled run and the documented bound.
 //! - `quality [--scenes N] [--write]` — the labelled quality benchmark of both methods
 //!   (docs/QUALITY.md); fails when method `gtd` misses its goals.
 
@@ -13,6 +15,7 @@ mod fixtures;
 mod fuzz;
 mod quality;
 mod realdata;
+mod tiles;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -25,6 +28,7 @@ fn main() -> ExitCode {
         Some("bench") => bench::run(&args[1..]),
         Some("fuzz") => fuzz::run(&args[1..]),
         Some("quality") => quality::run(&args[1..]),
+        Some("tiles") => tiles::run(&args[1..]),
         Some(other) => Err(format!("unknown task `{other}`\n{USAGE}")),
         None => Err(USAGE.to_string()),
     };
@@ -37,7 +41,7 @@ fn main() -> ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--write]>";
+const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--write] | tiles [--points N] [--tile M]>";
 
 /// The workspace root (parent of this crate's directory).
 pub fn workspace_root() -> PathBuf {
