@@ -114,9 +114,71 @@ pub struct DetectArgs {
     /// budget allows (24 bytes a point).
     #[arg(long, value_name = "N", default_value_t = gtd_io::DEFAULT_MAX_POINTS)]
     pub max_points: usize,
+    /// Cut the map into square tiles of this side in metres (rounded to whole voxels), run
+    /// them one by one with a halo and stitch one map and one target list (method gtd, no
+    /// interpolation; docs/METHOD.md "Tiles").
+    #[arg(long, value_name = "M")]
+    pub tile: Option<f64>,
+    /// Halo around each tile in metres, or `auto`: the smallest halo that keeps each tile's
+    /// interior equal to the untiled run, derived from the config.
+    #[arg(long, value_name = "auto|M", default_value = "auto", requires = "tile")]
+    pub halo: String,
+    /// With --tile: refuse a tile size whose estimated working set exceeds this many bytes
+    /// (suffixes K, M, G: powers of 1024), checked before any tile runs.
+    #[arg(long, value_name = "BYTES", requires = "tile")]
+    pub max_memory: Option<String>,
     /// No progress or summary on stderr/stdout.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// Bytes a tile needs per point of its read box (input and terrain copies, downsampled cloud,
+/// grasp score and pose per pivot, curvature per point, search grids): an estimate, measured
+/// against VmHWM on the synthetic fields (docs/METHOD.md "Tiles").
+pub const TILE_BYTES_PER_POINT: u64 = 400;
+
+/// Parses `--max-memory`: a byte count with an optional K, M or G suffix (powers of 1024).
+pub fn parse_bytes(text: &str) -> Result<u64, CliError> {
+    let t = text.trim();
+    let (digits, unit) = match t.char_indices().last() {
+        Some((i, c)) if c.is_ascii_alphabetic() => (&t[..i], c.to_ascii_uppercase()),
+        _ => (t, 'B'),
+    };
+    let scale: u64 = match unit {
+        'B' => 1,
+        'K' => 1 << 10,
+        'M' => 1 << 20,
+        'G' => 1 << 30,
+        _ => {
+            return Err(CliError::Usage(format!(
+                "--max-memory: unknown unit in `{text}` (use K, M or G)"
+            )))
+        }
+    };
+    let value: f64 = digits
+        .trim()
+        .parse()
+        .map_err(|_| CliError::Usage(format!("--max-memory: `{text}` is not a size")))?;
+    if !(value.is_finite() && value > 0.0) {
+        return Err(CliError::Usage(format!(
+            "--max-memory: `{text}` must be positive"
+        )));
+    }
+    Ok((value * scale as f64).min(u64::MAX as f64) as u64)
+}
+
+/// The halo of `--halo`: `auto` or a length in metres.
+fn halo_of(pipeline: &Pipeline, text: &str) -> Result<f64, CliError> {
+    match text.trim() {
+        "auto" => Ok(pipeline.auto_halo()),
+        t => t
+            .parse::<f64>()
+            .ok()
+            .filter(|h| h.is_finite() && *h >= 0.0)
+            .ok_or_else(|| {
+                CliError::Usage(format!("--halo: `{t}` is neither auto nor a length ≥ 0"))
+            }),
+    }
 }
 
 /// Builds the effective config: the preset (`--preset`, or the config file's `preset` key),
@@ -229,6 +291,16 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
     let read_start = Instant::now();
     let voxel_size = pipeline.config().grid.voxel_size;
     let (input_label, detection, reader_dropped, read_ms) = match (&a.cloud, &a.rig, &a.depth) {
+        (Some(path), None, None) if a.tile.is_some() => {
+            let tile = a.tile.unwrap_or_default();
+            let halo = halo_of(&pipeline, &a.halo)?;
+            let max_memory = a.max_memory.as_deref().map(parse_bytes).transpose()?;
+            let det = crate::tiled::run_streamed(
+                &pipeline, path, &limits, tile, halo, max_memory, &progress,
+            )?;
+            let read_ms = read_start.elapsed().as_secs_f64() * 1e3;
+            (path.display().to_string(), det, 0, read_ms)
+        }
         (Some(path), None, None) => {
             progress.set("reading cloud");
             let cloud = gtd_io::read_cloud_file_with(path, &limits)
@@ -246,6 +318,11 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
                 cloud.dropped_non_finite,
                 read_ms,
             )
+        }
+        (None, Some(_), Some(_)) if a.tile.is_some() => {
+            return Err(CliError::Usage(
+                "--tile needs a CLOUD, not --rig/--depth".into(),
+            ))
         }
         (None, Some(rig_path), Some(depth_dir)) => {
             progress.set("reading depth images");

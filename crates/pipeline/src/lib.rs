@@ -32,6 +32,7 @@
 
 mod config;
 mod run;
+pub mod tiles;
 
 pub use config::{
     preset, preset_description, CloudKindName, Config, Criterion, CurvatureConfig, CurvatureScope,
@@ -44,6 +45,7 @@ pub use gtd_grasp::{GraspFit, GraspPose, GraspScore};
 pub use gtd_mask::MaskModel;
 pub use gtd_plane::OrientationMode;
 pub use run::{Detection, Pipeline, StageTime, TargetPose, TargetReport, NOT_EVALUATED};
+pub use tiles::{ExtentAccumulator, FrameSample, MapContext, Tile, TilePlan, TileResult};
 
 /// Errors of the pipeline: a bad parameter, or a stage that refused its input.
 #[derive(Debug, thiserror::Error)]
