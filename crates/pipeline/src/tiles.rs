@@ -669,19 +669,6 @@ impl Pipeline {
         let mut scores = gtd_matcher::match_grid(&grid, &self.mask, &MatchParams { tsv })
             .map_err(stage_failed("matching"))?;
         clock.lap("matching");
-        let grasp = match self.grasp {
-            Some(params) => {
-                let scorer = GraspScorer::new(&terrain, params).map_err(stage_failed("grasp"))?;
-                let pivots: Vec<DVec3> = scores.iter().map(|s| grid.centre(s.index)).collect();
-                let grasp = scorer.score_all(&pivots);
-                for (s, g) in scores.iter_mut().zip(&grasp) {
-                    s.graspability = g.graspability;
-                }
-                grasp
-            }
-            None => Vec::new(),
-        };
-        clock.lap("grasp");
         // Ground cells on their own lattice (anchor = the voxel lattice's), over the box.
         let cell = c.ground_cell();
         let cell_lo = |v: i64| ((v as f64 * cs) / cell).floor() as i64;
@@ -704,6 +691,21 @@ impl Pipeline {
             .iter()
             .map(|s| surface.height_above(grid.centre(s.index)) <= clearance)
             .collect();
+        clock.lap("ground");
+        let grasp = match self.grasp {
+            Some(params) => {
+                let scorer = GraspScorer::new(&terrain, params).map_err(stage_failed("grasp"))?;
+                let pivots: Vec<DVec3> = scores.iter().map(|s| grid.centre(s.index)).collect();
+                // Ground pivots are not scored, as in `Pipeline::run`.
+                let grasp = scorer.score_all_except(&pivots, &ground);
+                for (s, g) in scores.iter_mut().zip(&grasp) {
+                    s.graspability = g.graspability;
+                }
+                grasp
+            }
+            None => Vec::new(),
+        };
+        clock.lap("grasp");
         let interpolated = vec![false; scores.len()];
         let mut detection = Detection {
             method: c.method,
@@ -731,7 +733,6 @@ impl Pipeline {
             targets: Vec::new(),
             timings: Vec::new(),
         };
-        clock.lap("ground");
         if c.curvature.enabled {
             self.targets(&mut detection, &mut clock)?;
         }

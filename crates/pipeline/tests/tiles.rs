@@ -191,7 +191,8 @@ fn a_halo_smaller_than_the_derived_one_breaks_equality() {
     let ctx = p.map_context(&cloud).unwrap();
     let untiled = p.run_in_context(&ctx, &cloud).unwrap();
     let halo = p.auto_halo();
-    let short = tiled(&p, &ctx, &cloud, 1.5, 0.3 * halo, false);
+    // A tenth of the derived halo: less than the mask's and the grasp neighbourhood's reach.
+    let short = tiled(&p, &ctx, &cloud, 1.5, 0.1 * halo, false);
     assert!(!differences(&untiled, &short).is_empty());
 }
 
