@@ -7,12 +7,14 @@
 //! - `fuzz --seconds N` — run every fuzz target for N seconds.
 //! - `quality [--scenes N] [--write]` — the labelled quality benchmark of both methods
 //!   (docs/QUALITY.md); fails when method `gtd` misses its goals.
+//! - `ros2` — `gtd node` against Eclipse Cyclone DDS (Python `cyclonedds`) on loopback.
 
 mod bench;
 mod fixtures;
 mod fuzz;
 mod quality;
 mod realdata;
+mod ros2;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -25,6 +27,7 @@ fn main() -> ExitCode {
         Some("bench") => bench::run(&args[1..]),
         Some("fuzz") => fuzz::run(&args[1..]),
         Some("quality") => quality::run(&args[1..]),
+        Some("ros2") => ros2::run(&args[1..]),
         Some(other) => Err(format!("unknown task `{other}`\n{USAGE}")),
         None => Err(USAGE.to_string()),
     };
@@ -37,7 +40,7 @@ fn main() -> ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--write]>";
+const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--write] | ros2>";
 
 /// The workspace root (parent of this crate's directory).
 pub fn workspace_root() -> PathBuf {

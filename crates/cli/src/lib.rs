@@ -11,6 +11,8 @@ pub mod detect;
 pub mod error;
 pub mod eval_cmd;
 pub mod mask_cmd;
+#[cfg(feature = "ros2")]
+pub mod node_cmd;
 pub mod progress;
 pub mod render_cmd;
 pub mod rig_file;
@@ -50,6 +52,9 @@ enum Command {
     View(render_cmd::ViewArgs),
     /// List the parameter presets of the thesis (Tab. 2-1).
     Presets,
+    /// Run as a live ROS 2 node over DDS: PointCloud2 in, maps, targets, poses and TF out.
+    #[cfg(feature = "ros2")]
+    Node(Box<node_cmd::NodeArgs>),
     /// Print a complete TOML config to start from.
     Config {
         /// Preset to start from.
@@ -78,6 +83,8 @@ pub fn main_entry() -> ExitCode {
         Command::Render(args) => render_cmd::run_render(&args),
         Command::View(args) => render_cmd::run_view(&args),
         Command::Simulate(args) => scenario::run_simulate(&args),
+        #[cfg(feature = "ros2")]
+        Command::Node(args) => node_cmd::run(&args),
         Command::Presets => {
             print_presets();
             Ok(())

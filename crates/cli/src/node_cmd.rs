@@ -1,0 +1,166 @@
+//! `gtd node` (cargo feature `ros2`): a live ROS 2 node over DDS, see the `gtd-node` crate.
+
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use clap::Args;
+use gtd_node::{Event, Node, NodeOptions};
+use gtd_pipeline::{CloudKindName, Config, Method, OrientationModeName, Pipeline};
+
+use crate::CliError;
+
+/// Arguments of `gtd node`.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Subscribes --input (sensor_msgs/PointCloud2) and publishes ~/graspability_map (PointCloud2), \
+~/targets (MarkerArray), ~/target_poses (PoseArray), /tf (input frame -> gtd_terrain) and /diagnostics \
+(DiagnosticArray, once a second), stamped with the input's header. The domain is ROS_DOMAIN_ID; \
+ROS_LOCALHOST_ONLY=1 keeps it on the loopback interface. Stops cleanly on SIGINT/SIGTERM.\n\nExample:\n  \
+ROS_DOMAIN_ID=0 gtd node --preset scenario4-prescan --input /merged_cloud"
+)]
+pub struct NodeArgs {
+    /// Input topic (sensor_msgs/msg/PointCloud2).
+    #[arg(long, default_value = "/points", value_name = "TOPIC")]
+    pub input: String,
+    /// Subscribe reliably (default: the sensor-data QoS, best effort, keep last 5).
+    #[arg(long)]
+    pub reliable: bool,
+    /// Node name (`~` in the output topics).
+    #[arg(long, default_value = "gtd", value_name = "NAME")]
+    pub name: String,
+    /// Node namespace.
+    #[arg(long, default_value = "/", value_name = "NS")]
+    pub namespace: String,
+    /// Parameter preset (thesis Tab. 2-1); see `gtd presets`.
+    #[arg(long, value_name = "NAME")]
+    pub preset: Option<String>,
+    /// TOML config file (see `gtd config`); command-line options override it.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// Method: `gtd` (default) or `thesis`.
+    #[arg(long, value_enum)]
+    pub method: Option<Method>,
+    /// Method gtd: what the cloud is (world-frame map, sensor-frame cloud, or auto).
+    #[arg(long, value_enum, value_name = "KIND")]
+    pub cloud_kind: Option<CloudKindName>,
+    /// "Up" direction in the input frame (forces the up rule).
+    #[arg(long, value_name = "X,Y,Z", value_parser = crate::parse_vec3, allow_hyphen_values = true)]
+    pub up: Option<[f64; 3]>,
+    /// No per-frame log lines (drops, errors and diagnostics are still logged).
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// The config of `gtd node`: preset, then config file, then options (as `gtd detect`).
+pub fn node_config(a: &NodeArgs) -> Result<Config, CliError> {
+    let mut c = match (&a.config, &a.preset) {
+        (Some(path), preset) => {
+            let text = gtd_io::read_regular_text(path).map_err(CliError::io)?;
+            Config::from_toml_with_preset(&text, preset.as_deref())
+                .map_err(|e| CliError::file(path, e))?
+        }
+        (None, Some(p)) => {
+            gtd_pipeline::preset(p).map_err(|e| CliError::Usage(format!("--preset: {e}")))?
+        }
+        (None, None) => Config::default(),
+    };
+    if let Some(m) = a.method {
+        c.method = m;
+    }
+    if let Some(k) = a.cloud_kind {
+        c.orientation.kind = k;
+    }
+    if let Some(up) = a.up {
+        c.orientation.up = up;
+        c.orientation.mode = OrientationModeName::Up;
+    }
+    c.validate().map_err(|e| CliError::Usage(e.to_string()))?;
+    Ok(c)
+}
+
+fn env_flag(name: &str) -> bool {
+    std::env::var(name).is_ok_and(|v| v.trim() == "1" || v.eq_ignore_ascii_case("true"))
+}
+
+/// Runs `gtd node` until SIGINT or SIGTERM.
+pub fn run(a: &NodeArgs) -> Result<(), CliError> {
+    let pipeline = Pipeline::new(node_config(a)?)?;
+    let domain = std::env::var("ROS_DOMAIN_ID").ok();
+    let options = NodeOptions {
+        name: a.name.clone(),
+        namespace: a.namespace.clone(),
+        domain_id: gtd_node::domain_id_from_env(domain.as_deref())
+            .map_err(|e| CliError::Usage(e.to_string()))?,
+        input: a.input.clone(),
+        reliable: a.reliable,
+        // ROS 2 Humble's switch; Jazzy's ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST too.
+        loopback_only: env_flag("ROS_LOCALHOST_ONLY")
+            || std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").is_ok_and(|v| v == "LOCALHOST"),
+        ..NodeOptions::default()
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .map_err(|e| CliError::Input(format!("installing the signal handler: {e}")))?;
+    }
+    let node = Node::new(options).map_err(|e| CliError::Usage(e.to_string()))?;
+    let t = node.topics().clone();
+    eprintln!(
+        "gtd node: domain {}, subscribed {} ({}), publishing {}, {}, {}, {} and {}",
+        node.domain_id(),
+        t.input,
+        if a.reliable {
+            "reliable"
+        } else {
+            "sensor data QoS"
+        },
+        t.map,
+        t.targets,
+        t.poses,
+        t.tf,
+        t.diagnostics
+    );
+    let quiet = a.quiet;
+    let stats = node
+        .run(pipeline, &stop, |e| log_event(e, quiet))
+        .map_err(|e| CliError::Input(e.to_string()))?;
+    eprintln!(
+        "gtd node: stopped: {} frames received, {} processed, {} dropped, {} malformed, {} refused; latency mean {:.1} ms, max {:.1} ms",
+        stats.received,
+        stats.processed,
+        stats.dropped,
+        stats.malformed,
+        stats.failed,
+        stats.mean_latency_ms(),
+        stats.max_latency_ms
+    );
+    Ok(())
+}
+
+fn log_event(e: &Event, quiet: bool) {
+    let stamp =
+        |h: &gtd_node::Header| format!("{}.{:09} `{}`", h.stamp.sec, h.stamp.nanosec, h.frame_id);
+    match e {
+        Event::Frame {
+            header,
+            points,
+            targets,
+            detect_ms,
+            latency_ms,
+        } if !quiet => eprintln!(
+            "gtd node: frame {}: {points} points, {targets} targets, detect {detect_ms:.1} ms, latency {latency_ms:.1} ms",
+            stamp(header)
+        ),
+        Event::Frame { .. } => {}
+        Event::Dropped { header } => eprintln!(
+            "gtd node: dropped frame {} (a newer one arrived first)",
+            stamp(header)
+        ),
+        Event::Malformed { error } => eprintln!("gtd node: skipped a malformed message: {error}"),
+        Event::Failed { header, error } => {
+            eprintln!("gtd node: frame {} failed: {error}", stamp(header))
+        }
+        Event::Diagnostics(_) => {}
+    }
+}

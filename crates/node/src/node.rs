@@ -1,0 +1,520 @@
+//! The node: a DDS participant, the input reader, the output writers, and the loop that feeds
+//! the detection worker through a newest-wins [`Slot`].
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Mutex, PoisonError};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use glam::DVec3;
+use gtd_pipeline::Pipeline;
+use gtd_ros::msg::{type_name, Header, Time};
+use gtd_ros::MarkerStyle;
+use rustdds::mio1::{Events, Interest, Poll, Token};
+use rustdds::no_key::{DataReader, DataWriter};
+use rustdds::policy::{Durability, History, Reliability};
+use rustdds::{
+    DomainParticipant, DomainParticipantBuilder, QosPolicies, QosPolicyBuilder, TopicKind,
+};
+use serde::Serialize;
+
+use crate::diagnostics::{diagnostic_array, Stats, DIAGNOSTIC_ARRAY};
+use crate::mapping::{decode_cloud, frame_outputs, TERRAIN_FRAME_ID};
+use crate::names::{dds_topic, dds_type_name, expand_topic};
+use crate::raw::{CdrPayload, RawCdr};
+use crate::slot::{Slot, Take};
+use crate::NodeError;
+
+/// Settings of the node (the detection parameters are the [`Pipeline`]'s).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeOptions {
+    /// Node name (`~` in topic names).
+    pub name: String,
+    /// Namespace, `/` or absolute.
+    pub namespace: String,
+    /// DDS domain (`ROS_DOMAIN_ID`, see [`domain_id_from_env`]).
+    pub domain_id: u16,
+    /// Input topic (sensor_msgs/PointCloud2).
+    pub input: String,
+    /// Subscribe reliably instead of with the sensor-data QoS (best effort, keep last 5).
+    pub reliable: bool,
+    /// Child frame of the published transform.
+    pub terrain_frame: String,
+    /// Period of the diagnostics.
+    pub diagnostics_period: Duration,
+    /// Marker sizes.
+    pub marker_style: MarkerStyle,
+    /// Advertise and use the loopback interface only (same-host peers, e.g. tests).
+    pub loopback_only: bool,
+}
+
+impl Default for NodeOptions {
+    fn default() -> Self {
+        NodeOptions {
+            name: "gtd".into(),
+            namespace: "/".into(),
+            domain_id: 0,
+            input: "/points".into(),
+            reliable: false,
+            terrain_frame: TERRAIN_FRAME_ID.into(),
+            diagnostics_period: Duration::from_secs(1),
+            marker_style: MarkerStyle::default(),
+            loopback_only: false,
+        }
+    }
+}
+
+/// Largest domain id whose RTPS ports fit in 16 bits (7400 + 250·d + 11 ≤ 65535).
+pub const MAX_DOMAIN_ID: u16 = 232;
+
+/// The domain of `ROS_DOMAIN_ID`'s value (unset or empty: 0, as ROS 2).
+pub fn domain_id_from_env(value: Option<&str>) -> Result<u16, NodeError> {
+    let v = match value.map(str::trim) {
+        None | Some("") => return Ok(0),
+        Some(v) => v,
+    };
+    let err = |message: String| NodeError::Domain {
+        value: v.to_string(),
+        message,
+    };
+    let d: u16 = v
+        .parse()
+        .map_err(|_| err("not a non-negative integer".into()))?;
+    if d > MAX_DOMAIN_ID {
+        return Err(err(format!(
+            "above {MAX_DOMAIN_ID} (the RTPS ports would not fit)"
+        )));
+    }
+    Ok(d)
+}
+
+/// The fully qualified ROS names of the node's topics.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Topics {
+    /// Input PointCloud2.
+    pub input: String,
+    /// Graspability map PointCloud2.
+    pub map: String,
+    /// Target MarkerArray.
+    pub targets: String,
+    /// Target PoseArray.
+    pub poses: String,
+    /// TFMessage.
+    pub tf: String,
+    /// DiagnosticArray.
+    pub diagnostics: String,
+}
+
+impl Topics {
+    /// The topics of a node with `options`.
+    pub fn new(o: &NodeOptions) -> Result<Topics, NodeError> {
+        let e = |n: &str| expand_topic(n, &o.name, &o.namespace);
+        Ok(Topics {
+            input: e(&o.input)?,
+            map: e("~/graspability_map")?,
+            targets: e("~/targets")?,
+            poses: e("~/target_poses")?,
+            tf: e("/tf")?,
+            diagnostics: e("/diagnostics")?,
+        })
+    }
+}
+
+/// What happened, for the caller to log.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// A frame was detected and its outputs published.
+    Frame {
+        /// Input header (copied to every output).
+        header: Header,
+        /// Finite points of the input.
+        points: usize,
+        /// Targets found.
+        targets: usize,
+        /// Pipeline time, milliseconds.
+        detect_ms: f64,
+        /// Receive-to-publish latency, milliseconds.
+        latency_ms: f64,
+    },
+    /// A frame was replaced by a newer one before the worker took it.
+    Dropped {
+        /// Header of the dropped frame.
+        header: Header,
+    },
+    /// A message did not decode; it was skipped.
+    Malformed {
+        /// The error, naming the message and field.
+        error: String,
+    },
+    /// The pipeline refused a frame, or publishing failed.
+    Failed {
+        /// Header of the frame.
+        header: Header,
+        /// The error.
+        error: String,
+    },
+    /// The diagnostics were published.
+    Diagnostics(Stats),
+}
+
+struct Frame {
+    header: Header,
+    points: Vec<DVec3>,
+    received: Instant,
+}
+
+/// A running ROS 2 participant with its reader and writers.
+pub struct Node {
+    options: NodeOptions,
+    topics: Topics,
+    participant: DomainParticipant,
+    reader: DataReader<CdrPayload, RawCdr>,
+    outputs: Writers,
+    diagnostics: DataWriter<CdrPayload, RawCdr>,
+}
+
+struct Writers {
+    map: DataWriter<CdrPayload, RawCdr>,
+    targets: DataWriter<CdrPayload, RawCdr>,
+    poses: DataWriter<CdrPayload, RawCdr>,
+    tf: DataWriter<CdrPayload, RawCdr>,
+}
+
+fn dds_err(entity: String) -> impl FnOnce(rustdds::dds::CreateError) -> NodeError {
+    move |e| NodeError::Dds {
+        entity,
+        message: e.to_string(),
+    }
+}
+
+fn reliable_qos(depth: i32) -> QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(Reliability::Reliable {
+            max_blocking_time: rustdds::Duration::from_millis(100),
+        })
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth })
+        .build()
+}
+
+/// The sensor-data QoS of ROS 2 (`rmw_qos_profile_sensor_data`): best effort, keep last 5.
+fn sensor_qos() -> QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(Reliability::BestEffort)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 5 })
+        .build()
+}
+
+impl Node {
+    /// Joins the domain and creates the reader and writers.
+    pub fn new(options: NodeOptions) -> Result<Node, NodeError> {
+        let topics = Topics::new(&options)?;
+        let mut builder = DomainParticipantBuilder::new(options.domain_id);
+        if options.loopback_only {
+            builder = builder.with_only_networks([std::net::Ipv4Addr::LOCALHOST]);
+        }
+        let participant = builder.build().map_err(|e| NodeError::Dds {
+            entity: format!("the participant on domain {}", options.domain_id),
+            message: e.to_string(),
+        })?;
+        let topic = |name: &str, ros_type: &str, qos: &QosPolicies| {
+            let dds_name = dds_topic(name);
+            participant
+                .create_topic(
+                    dds_name.clone(),
+                    dds_type_name(ros_type)?,
+                    qos,
+                    TopicKind::NoKey,
+                )
+                .map_err(dds_err(format!("topic `{dds_name}`")))
+        };
+        let in_qos = if options.reliable {
+            reliable_qos(5)
+        } else {
+            sensor_qos()
+        };
+        let in_topic = topic(&topics.input, type_name::POINT_CLOUD2, &in_qos)?;
+        let subscriber = participant
+            .create_subscriber(&in_qos)
+            .map_err(dds_err("the subscriber".into()))?;
+        let reader = subscriber
+            .create_datareader_no_key::<CdrPayload, RawCdr>(&in_topic, Some(in_qos.clone()))
+            .map_err(dds_err(format!(
+                "the reader of `{}`",
+                dds_topic(&topics.input)
+            )))?;
+        let out_qos = reliable_qos(10);
+        let publisher = participant
+            .create_publisher(&out_qos)
+            .map_err(dds_err("the publisher".into()))?;
+        let writer = |name: &str, ros_type: &str| {
+            let t = topic(name, ros_type, &out_qos)?;
+            publisher
+                .create_datawriter_no_key::<CdrPayload, RawCdr>(&t, Some(out_qos.clone()))
+                .map_err(dds_err(format!("the writer of `{}`", dds_topic(name))))
+        };
+        let outputs = Writers {
+            map: writer(&topics.map, type_name::POINT_CLOUD2)?,
+            targets: writer(&topics.targets, type_name::MARKER_ARRAY)?,
+            poses: writer(&topics.poses, type_name::POSE_ARRAY)?,
+            tf: writer(&topics.tf, type_name::TF_MESSAGE)?,
+        };
+        let diagnostics = writer(&topics.diagnostics, DIAGNOSTIC_ARRAY)?;
+        Ok(Node {
+            options,
+            topics,
+            participant,
+            reader,
+            outputs,
+            diagnostics,
+        })
+    }
+
+    /// The node's topics.
+    pub fn topics(&self) -> &Topics {
+        &self.topics
+    }
+
+    /// The DDS domain joined.
+    pub fn domain_id(&self) -> u16 {
+        self.participant.domain_id()
+    }
+
+    /// Runs until `stop` is set: frames from the input go through `pipeline` on a worker
+    /// thread (the newest waiting frame wins), results and diagnostics are published, and
+    /// `log` hears of every frame, drop and bad message. Returns the final statistics.
+    pub fn run<L>(self, pipeline: Pipeline, stop: &AtomicBool, log: L) -> Result<Stats, NodeError>
+    where
+        L: Fn(&Event) + Send + Sync,
+    {
+        let Node {
+            options,
+            topics,
+            participant,
+            mut reader,
+            outputs,
+            diagnostics,
+        } = self;
+        let stats = Mutex::new(Stats::default());
+        let slot: Slot<Frame> = Slot::new();
+        let input_name = dds_topic(&topics.input);
+        let poll_err = |source| NodeError::Poll {
+            topic: input_name.clone(),
+            source,
+        };
+        let mut poll = Poll::new().map_err(poll_err)?;
+        poll.registry()
+            .register(&mut reader, Token(0), Interest::READABLE)
+            .map_err(poll_err)?;
+        let result = std::thread::scope(|scope| {
+            let worker = std::thread::Builder::new()
+                .name("gtd-detect".into())
+                .spawn_scoped(scope, || {
+                    worker_loop(&pipeline, &outputs, &options, &slot, &stats, &log)
+                })
+                .map_err(|e| NodeError::Worker(e.to_string()))?;
+            let mut events = Events::with_capacity(8);
+            let mut next_report = Instant::now() + options.diagnostics_period;
+            let mut reported = Stats::default();
+            let mut index: u64 = 0;
+            let outcome = loop {
+                if stop.load(Ordering::SeqCst) || worker.is_finished() {
+                    break Ok(());
+                }
+                let wait = next_report
+                    .saturating_duration_since(Instant::now())
+                    .min(Duration::from_millis(50));
+                if let Err(e) = poll.poll(&mut events, Some(wait)) {
+                    if e.kind() != std::io::ErrorKind::Interrupted {
+                        break Err(poll_err(e));
+                    }
+                }
+                loop {
+                    let sample = match reader.take_next_sample() {
+                        Ok(Some(s)) => s.into_value(),
+                        Ok(None) => break,
+                        Err(e) => {
+                            lock(&stats).malformed += 1;
+                            log(&Event::Malformed {
+                                error: format!("{input_name}: {e}"),
+                            });
+                            continue;
+                        }
+                    };
+                    let received = Instant::now();
+                    let what = format!("{} message {index}", topics.input);
+                    index += 1;
+                    lock(&stats).received += 1;
+                    match decode_cloud(&sample.0, &what) {
+                        Ok(cloud) => {
+                            let frame = Frame {
+                                header: cloud.header,
+                                points: cloud.points,
+                                received,
+                            };
+                            if let Some(old) = slot.put(frame) {
+                                lock(&stats).dropped += 1;
+                                log(&Event::Dropped { header: old.header });
+                            }
+                        }
+                        Err(e) => {
+                            lock(&stats).malformed += 1;
+                            log(&Event::Malformed {
+                                error: e.to_string(),
+                            });
+                        }
+                    }
+                }
+                if Instant::now() >= next_report {
+                    next_report += options.diagnostics_period;
+                    let now = *lock(&stats);
+                    let header = Header {
+                        stamp: wall_clock(),
+                        frame_id: String::new(),
+                    };
+                    let msg = diagnostic_array(header, &options.name, &now, &reported);
+                    reported = now;
+                    if let Err(e) = publish(&diagnostics, &msg, &topics.diagnostics) {
+                        log(&Event::Failed {
+                            header: Header::default(),
+                            error: e,
+                        });
+                    }
+                    log(&Event::Diagnostics(now));
+                }
+            };
+            // Let the worker finish the frame it holds and the one waiting, then stop.
+            slot.close();
+            let joined = worker
+                .join()
+                .map_err(|_| NodeError::Worker("the detection thread panicked".into()));
+            outcome.and(joined)
+        });
+        drop(participant);
+        result.map(|()| *lock(&stats))
+    }
+}
+
+fn lock(stats: &Mutex<Stats>) -> std::sync::MutexGuard<'_, Stats> {
+    stats.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// The wall clock as a ROS time (the diagnostics stamp).
+fn wall_clock() -> Time {
+    let d = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap_or_default();
+    Time {
+        sec: i32::try_from(d.as_secs()).unwrap_or(i32::MAX),
+        nanosec: d.subsec_nanos(),
+    }
+}
+
+fn publish<T: Serialize>(
+    w: &DataWriter<CdrPayload, RawCdr>,
+    msg: &T,
+    topic: &str,
+) -> Result<(), String> {
+    let payload = gtd_ros::to_cdr(msg, topic).map_err(|e| e.to_string())?;
+    w.write(CdrPayload(payload), None)
+        .map_err(|e| format!("publishing on {}: {e}", dds_topic(topic)))
+}
+
+fn worker_loop<L>(
+    pipeline: &Pipeline,
+    w: &Writers,
+    options: &NodeOptions,
+    slot: &Slot<Frame>,
+    stats: &Mutex<Stats>,
+    log: &L,
+) where
+    L: Fn(&Event) + Send + Sync,
+{
+    let topics = Topics::new(options);
+    loop {
+        let frame = match slot.take(Duration::from_millis(200)) {
+            Take::Item(f) => f,
+            Take::Empty => continue,
+            Take::Closed => return,
+        };
+        let start = Instant::now();
+        let detection = match pipeline.run(&frame.points) {
+            Ok(d) => d,
+            Err(e) => {
+                lock(stats).failed += 1;
+                log(&Event::Failed {
+                    header: frame.header,
+                    error: e.to_string(),
+                });
+                continue;
+            }
+        };
+        let detect_ms = start.elapsed().as_secs_f64() * 1e3;
+        let out = frame_outputs(
+            &frame.header,
+            &detection,
+            &options.terrain_frame,
+            options.marker_style,
+        );
+        let published = match &topics {
+            Ok(t) => publish(&w.map, &out.map, &t.map)
+                .and_then(|()| publish(&w.targets, &out.markers, &t.targets))
+                .and_then(|()| publish(&w.poses, &out.poses, &t.poses))
+                .and_then(|()| publish(&w.tf, &out.tf, &t.tf)),
+            Err(e) => Err(e.to_string()),
+        };
+        if let Err(error) = published {
+            lock(stats).failed += 1;
+            log(&Event::Failed {
+                header: frame.header,
+                error,
+            });
+            continue;
+        }
+        let latency_ms = frame.received.elapsed().as_secs_f64() * 1e3;
+        lock(stats).record(latency_ms, detect_ms);
+        log(&Event::Frame {
+            header: frame.header,
+            points: frame.points.len(),
+            targets: detection.targets.len(),
+            detect_ms,
+            latency_ms,
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn default_topics_are_the_issue_ones() {
+        let t = Topics::new(&NodeOptions::default()).unwrap();
+        assert_eq!(t.input, "/points");
+        assert_eq!(t.map, "/gtd/graspability_map");
+        assert_eq!(t.targets, "/gtd/targets");
+        assert_eq!(t.poses, "/gtd/target_poses");
+        assert_eq!(t.tf, "/tf");
+        assert_eq!(t.diagnostics, "/diagnostics");
+    }
+
+    #[test]
+    fn domain_id_follows_ros() {
+        assert_eq!(domain_id_from_env(None).unwrap(), 0);
+        assert_eq!(domain_id_from_env(Some("")).unwrap(), 0);
+        assert_eq!(domain_id_from_env(Some(" 42 ")).unwrap(), 42);
+        for bad in ["-1", "x", "233", "70000"] {
+            let e = domain_id_from_env(Some(bad)).unwrap_err().to_string();
+            assert!(e.contains("ROS_DOMAIN_ID") && e.contains(bad), "{e}");
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn every_valid_domain_parses(d in 0u16..=MAX_DOMAIN_ID) {
+            prop_assert_eq!(domain_id_from_env(Some(&d.to_string())).unwrap(), d);
+        }
+    }
+}

@@ -1,0 +1,573 @@
+#!/usr/bin/env python3
+"""Interoperability test of `gtd node` against Eclipse Cyclone DDS (run by `cargo xtask ros2`).
+
+An independent DDS implementation that ROS 2 itself ships (rmw_cyclonedds_cpp) plays the
+robot: it publishes a real cloud as sensor_msgs/msg/PointCloud2 on `rt/points` with the ROS 2
+type names, from this process, over the loopback interface, and subscribes to everything gtd
+publishes. Checks (each failure exits non-zero with the reason):
+
+1. the graspability values received equal those of `gtd detect` on the same file (same
+   multiset), the targets are as many as in its targets.json;
+2. every output carries the input's stamp and frame_id; markers, poses and TF arrive;
+3. a malformed message (point_step too small for its fields) is logged with its field and
+   skipped, and the node keeps running;
+4. 20 frames at 10 Hz: all received, every one either processed or dropped for a newer one
+   (no backlog: the last frame's outputs arrive, stamps never go back), latency per frame
+   reported by the node's log and its diagnostics;
+5. SIGINT stops the node cleanly (exit 0).
+
+Usage: cyclone_peer.py --gtd BIN --cloud FILE.pcd --preset NAME --work DIR
+"""
+
+import argparse
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+# Loopback only, unicast discovery to the well-known ports of 127.0.0.1 (the loopback interface
+# has no multicast in containers; a CI VM's may, but this does not rely on it).
+CYCLONE_LOOPBACK = """<CycloneDDS><Domain id="any"><General>
+<Interfaces><NetworkInterface name="lo"/></Interfaces><AllowMulticast>false</AllowMulticast>
+</General><Discovery><ParticipantIndex>auto</ParticipantIndex>
+<MaxAutoParticipantIndex>30</MaxAutoParticipantIndex>
+<Peers><Peer address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>"""
+os.environ.setdefault("CYCLONEDDS_URI", CYCLONE_LOOPBACK)
+
+import numpy as np  # noqa: E402
+from cyclonedds.core import Policy, Qos  # noqa: E402
+from cyclonedds.domain import DomainParticipant  # noqa: E402
+from cyclonedds.idl import IdlStruct  # noqa: E402
+from cyclonedds.idl.types import float32, float64, int32, sequence, uint8, uint32  # noqa: E402
+from cyclonedds.pub import DataWriter  # noqa: E402
+from cyclonedds.sub import DataReader  # noqa: E402
+from cyclonedds.topic import Topic  # noqa: E402
+
+try:  # the C layer's write of a serialized sample (what DataWriter.write calls after serializing)
+    from cyclonedds._clayer import ddspy_write  # noqa: E402
+except ImportError:  # another cyclonedds version: serialize at write time
+    ddspy_write = None
+
+
+# --- ROS 2 message types with the DDS type names rmw registers (Jazzy layouts) ---
+@dataclass
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: int32
+    nanosec: uint32
+
+
+@dataclass
+class Duration(IdlStruct, typename="builtin_interfaces::msg::dds_::Duration_"):
+    sec: int32
+    nanosec: uint32
+
+
+@dataclass
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time
+    frame_id: str
+
+
+@dataclass
+class PointField(IdlStruct, typename="sensor_msgs::msg::dds_::PointField_"):
+    name: str
+    offset: uint32
+    datatype: uint8
+    count: uint32
+
+
+@dataclass
+class PointCloud2(IdlStruct, typename="sensor_msgs::msg::dds_::PointCloud2_"):
+    header: Header
+    height: uint32
+    width: uint32
+    fields: sequence[PointField]
+    is_bigendian: bool
+    point_step: uint32
+    row_step: uint32
+    data: sequence[uint8]
+    is_dense: bool
+
+
+@dataclass
+class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
+    x: float64
+    y: float64
+    z: float64
+
+
+@dataclass
+class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
+    x: float64
+    y: float64
+    z: float64
+
+
+@dataclass
+class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
+    x: float64
+    y: float64
+    z: float64
+    w: float64
+
+
+@dataclass
+class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
+    position: Point
+    orientation: Quaternion
+
+
+@dataclass
+class PoseArray(IdlStruct, typename="geometry_msgs::msg::dds_::PoseArray_"):
+    header: Header
+    poses: sequence[Pose]
+
+
+@dataclass
+class Transform(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
+    translation: Vector3
+    rotation: Quaternion
+
+
+@dataclass
+class TransformStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
+    header: Header
+    child_frame_id: str
+    transform: Transform
+
+
+@dataclass
+class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
+    transforms: sequence[TransformStamped]
+
+
+@dataclass
+class ColorRGBA(IdlStruct, typename="std_msgs::msg::dds_::ColorRGBA_"):
+    r: float32
+    g: float32
+    b: float32
+    a: float32
+
+
+@dataclass
+class CompressedImage(IdlStruct, typename="sensor_msgs::msg::dds_::CompressedImage_"):
+    header: Header
+    format: str
+    data: sequence[uint8]
+
+
+@dataclass
+class UVCoordinate(IdlStruct, typename="visualization_msgs::msg::dds_::UVCoordinate_"):
+    u: float32
+    v: float32
+
+
+@dataclass
+class MeshFile(IdlStruct, typename="visualization_msgs::msg::dds_::MeshFile_"):
+    filename: str
+    data: sequence[uint8]
+
+
+@dataclass
+class Marker(IdlStruct, typename="visualization_msgs::msg::dds_::Marker_"):
+    header: Header
+    ns: str
+    id: int32
+    type: int32
+    action: int32
+    pose: Pose
+    scale: Vector3
+    color: ColorRGBA
+    lifetime: Duration
+    frame_locked: bool
+    points: sequence[Point]
+    colors: sequence[ColorRGBA]
+    texture_resource: str
+    texture: CompressedImage
+    uv_coordinates: sequence[UVCoordinate]
+    text: str
+    mesh_resource: str
+    mesh_file: MeshFile
+    mesh_use_embedded_materials: bool
+
+
+@dataclass
+class MarkerArray(IdlStruct, typename="visualization_msgs::msg::dds_::MarkerArray_"):
+    markers: sequence[Marker]
+
+
+@dataclass
+class KeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
+    key: str
+    value: str
+
+
+@dataclass
+class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
+    level: uint8
+    name: str
+    message: str
+    hardware_id: str
+    values: sequence[KeyValue]
+
+
+@dataclass
+class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
+    header: Header
+    status: sequence[DiagnosticStatus]
+
+
+FLOAT32 = 7
+
+
+class Failure(Exception):
+    pass
+
+
+def check(cond, message):
+    if not cond:
+        raise Failure(message)
+
+
+def log(message):
+    print(f"cyclone_peer: {message}", flush=True)
+
+
+# --- input: the x y z of a PCD file (ascii, binary or binary_compressed) ---
+def lzf_decompress(data, size):
+    """LZF (liblzf's format, as PCL writes binary_compressed)."""
+    out = bytearray()
+    i, n = 0, len(data)
+    while i < n:
+        ctrl = data[i]
+        i += 1
+        if ctrl < 32:
+            out += data[i:i + ctrl + 1]
+            i += ctrl + 1
+            continue
+        length = ctrl >> 5
+        if length == 7:
+            length += data[i]
+            i += 1
+        ref = len(out) - ((ctrl & 0x1F) << 8) - data[i] - 1
+        i += 1
+        length += 2
+        check(ref >= 0, "LZF back reference before the start")
+        if ref + length <= len(out):
+            out += out[ref:ref + length]
+        else:
+            for k in range(length):
+                out.append(out[ref + k])
+    check(len(out) == size, f"LZF: {len(out)} bytes, header says {size}")
+    return bytes(out)
+
+
+def read_pcd_xyz(path):
+    with open(path, "rb") as f:
+        header = {}
+        while True:
+            line = f.readline()
+            check(line, f"{path}: PCD header ends before DATA")
+            parts = line.decode("ascii", "replace").strip().split()
+            if not parts or parts[0].startswith("#"):
+                continue
+            header[parts[0].upper()] = parts[1:]
+            if parts[0].upper() == "DATA":
+                break
+        body = f.read()
+    names, sizes, types = header["FIELDS"], header["SIZE"], header["TYPE"]
+    counts = header.get("COUNT", ["1"] * len(names))
+    n = int(header["POINTS"][0])
+    kinds = {"F": "f", "I": "i", "U": "u"}
+    dtype = np.dtype([
+        (f"f{i}_{name}", f"<{kinds[t]}{s}", (int(c),)) if int(c) > 1 else (f"f{i}_{name}", f"<{kinds[t]}{s}")
+        for i, (name, s, t, c) in enumerate(zip(names, sizes, types, counts))
+    ])
+    mode = header["DATA"][0]
+    if mode == "binary":
+        rows = np.frombuffer(body, dtype=dtype, count=n)
+        col = lambda k: rows[f"f{names.index(k)}_{k}"].astype(np.float32)  # noqa: E731
+        xyz = np.stack([col("x"), col("y"), col("z")], axis=1)
+    elif mode == "binary_compressed":
+        import struct
+        csize, usize = struct.unpack_from("<II", body, 0)
+        raw = lzf_decompress(body[8:8 + csize], usize)
+        # Column-major: every point's first field, then the second, ...
+        cols, off = {}, 0
+        for name, sz, t, c in zip(names, sizes, types, counts):
+            width = int(sz) * int(c)
+            if name in ("x", "y", "z"):
+                check(int(c) == 1, f"{path}: field {name} has count {c}")
+                cols[name] = np.frombuffer(raw, dtype=f"<{kinds[t]}{sz}", count=n, offset=off).astype(np.float32)
+            off += width * n
+        xyz = np.stack([cols["x"], cols["y"], cols["z"]], axis=1)
+    elif mode == "ascii":
+        table = np.loadtxt(body.decode().splitlines(), ndmin=2)
+        xyz = table[:, [names.index("x"), names.index("y"), names.index("z")]].astype(np.float32)
+    else:
+        raise Failure(f"{path}: DATA {mode} is not a PCD data mode")
+    return xyz
+
+
+def read_ply_column(path, column):
+    """One column of a binary little-endian PLY vertex table as written by gtd."""
+    with open(path, "rb") as f:
+        props, n = [], None
+        check(f.readline().strip() == b"ply", f"{path}: not a PLY file")
+        while True:
+            line = f.readline().decode("ascii").strip()
+            if line.startswith("format"):
+                check(line.split()[1] == "binary_little_endian", f"{path}: {line}")
+            elif line.startswith("element vertex"):
+                n = int(line.split()[2])
+            elif line.startswith("element"):
+                check(n is None or not props, f"{path}: a second element before vertex data")
+            elif line.startswith("property"):
+                p = line.split()
+                props.append((p[2], p[1]))
+            elif line == "end_header":
+                break
+        types = {"double": "<f8", "float": "<f4", "uchar": "u1", "int": "<i4", "uint": "<u4",
+                 "char": "i1", "short": "<i2", "ushort": "<u2"}
+        dtype = np.dtype([(name, types[t]) for name, t in props])
+        rows = np.frombuffer(f.read(dtype.itemsize * n), dtype=dtype, count=n)
+    return rows[column]
+
+
+def cloud_message(xyz, sec, nanosec, frame_id, point_step=12):
+    n = len(xyz)
+    fields = [PointField("x", 0, FLOAT32, 1), PointField("y", 4, FLOAT32, 1), PointField("z", 8, FLOAT32, 1)]
+    data = np.ascontiguousarray(xyz, dtype="<f4").tobytes()
+    return PointCloud2(Header(Time(sec, nanosec), frame_id), 1, n, fields, False,
+                       point_step, point_step * n, data, True)
+
+
+def float32_field(msg, name):
+    f = next((f for f in msg.fields if f.name == name), None)
+    check(f is not None and f.datatype == FLOAT32, f"graspability map: no FLOAT32 field `{name}`")
+    data = np.frombuffer(bytes(msg.data), dtype=np.uint8)
+    rows = data.reshape(msg.width * msg.height, msg.point_step)
+    return rows[:, f.offset:f.offset + 4].copy().view("<f4").ravel()
+
+
+def serialized(writer, sample):
+    """`sample` serialized once as DataWriter.write does (pure-Python CDR of a large uint8
+    sequence takes ~0.1 s, too slow to pace 10 Hz), or the sample itself as a fallback."""
+    if ddspy_write is None:
+        return sample
+    ser = sample.serialize(use_version_2=writer._use_version_2)
+    return ser.ljust((len(ser) + 3) & ~3, b"\0")
+
+
+def write(writer, prepared):
+    if isinstance(prepared, bytes):
+        check(ddspy_write(writer._ref, prepared) >= 0, "writing a prepared sample failed")
+    else:
+        writer.write(prepared)
+
+
+class Peer:
+    def __init__(self, domain):
+        self.dp = DomainParticipant(domain)
+        best_effort = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5))
+        reliable = Qos(Policy.Reliability.Reliable(1_000_000_000), Policy.History.KeepLast(100))
+        self.points = DataWriter(self.dp, Topic(self.dp, "rt/points", PointCloud2), qos=reliable)
+        self.readers = {
+            "map": DataReader(self.dp, Topic(self.dp, "rt/gtd/graspability_map", PointCloud2), qos=reliable),
+            "targets": DataReader(self.dp, Topic(self.dp, "rt/gtd/targets", MarkerArray), qos=reliable),
+            "poses": DataReader(self.dp, Topic(self.dp, "rt/gtd/target_poses", PoseArray), qos=reliable),
+            "tf": DataReader(self.dp, Topic(self.dp, "rt/tf", TFMessage), qos=reliable),
+            "diagnostics": DataReader(self.dp, Topic(self.dp, "rt/diagnostics", DiagnosticArray),
+                                      qos=best_effort),
+        }
+        self.got = {k: [] for k in self.readers}
+
+    def wait_matched(self, node, timeout):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            check(node.poll() is None, f"gtd node exited early with {node.returncode}")
+            writers_ok = self.points.get_publication_matched_status().current_count >= 1
+            readers_ok = all(r.get_subscription_matched_status().current_count >= 1
+                             for r in self.readers.values())
+            if writers_ok and readers_ok:
+                return
+            time.sleep(0.1)
+        raise Failure(f"no discovery with gtd node within {timeout} s (Cyclone on lo, unicast peers)")
+
+    def drain(self):
+        for k, r in self.readers.items():
+            for s in r.take(N=100):
+                if isinstance(s, IdlStruct):
+                    self.got[k].append(s)
+
+    def wait_for(self, pred, what, node, timeout):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            self.drain()
+            if pred():
+                return
+            check(node.poll() is None, f"gtd node exited early with {node.returncode} while waiting for {what}")
+            time.sleep(0.02)
+        raise Failure(f"timed out after {timeout} s waiting for {what}")
+
+
+def stamp_of(header):
+    return (header.stamp.sec, header.stamp.nanosec)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--gtd", required=True)
+    ap.add_argument("--cloud", required=True)
+    ap.add_argument("--preset", required=True)
+    ap.add_argument("--work", required=True)
+    ap.add_argument("--frames", type=int, default=20)
+    ap.add_argument("--rate", type=float, default=10.0)
+    ap.add_argument("--timeout", type=float, default=300.0)
+    a = ap.parse_args()
+    os.makedirs(a.work, exist_ok=True)
+    frame_id = "lidar_link"
+
+    # The file-based reference run.
+    ref_dir = os.path.join(a.work, "file-run")
+    subprocess.run([a.gtd, "detect", a.cloud, "--preset", a.preset, "-o", ref_dir, "-q"], check=True)
+    ref_values = read_ply_column(os.path.join(ref_dir, "graspability_map.ply"), "graspability")
+    import json
+    with open(os.path.join(ref_dir, "targets.json")) as f:
+        ref_targets = json.load(f)
+    ref_targets = ref_targets["targets"] if isinstance(ref_targets, dict) else ref_targets
+    log(f"file run: {len(ref_values)} map voxels, {len(ref_targets)} targets")
+
+    xyz = read_pcd_xyz(a.cloud)
+    log(f"{a.cloud}: {len(xyz)} points, PointCloud2 of {xyz.nbytes} data bytes")
+
+    domain = int(os.environ.get("ROS_DOMAIN_ID", "0"))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_LOCALHOST_ONLY="1")
+    node_log_path = os.path.join(a.work, "node.log")
+    node_log = open(node_log_path, "w")
+    node = subprocess.Popen([a.gtd, "node", "--preset", a.preset, "--input", "/points", "--reliable"],
+                            stdout=node_log, stderr=subprocess.STDOUT, env=env)
+    try:
+        peer = Peer(domain)
+        peer.wait_matched(node, 60)
+        log("discovered gtd node: 1 writer and 5 readers matched")
+
+        # 1 + 2: one frame, compared with the file run.
+        peer.points.write(cloud_message(xyz, 7, 123456789, frame_id))
+        peer.wait_for(lambda: all(peer.got[k] for k in ("map", "targets", "poses", "tf")),
+                      "the outputs of the first frame", node, a.timeout)
+        m = peer.got["map"][0]
+        got_values = float32_field(m, "graspability")
+        check(Counter(got_values.tolist()) == Counter(ref_values.astype(np.float32).tolist()),
+              f"graspability values differ from the file run: {len(got_values)} received, "
+              f"{len(ref_values)} in graspability_map.ply")
+        log(f"graspability map: {len(got_values)} values, same multiset as the file run")
+        for k in ("map", "poses"):
+            h = peer.got[k][0].header
+            check(stamp_of(h) == (7, 123456789) and h.frame_id == frame_id,
+                  f"{k}: header {h} is not the input's")
+        markers = peer.got["targets"][0].markers
+        check(markers and markers[0].action == 3, "targets: the first marker is not DELETEALL")
+        check(all(stamp_of(mk.header) == (7, 123456789) and mk.header.frame_id == frame_id for mk in markers),
+              "targets: a marker header is not the input's")
+        check(ref_targets, "the file run found no targets: pick a cloud with targets")
+        check(len(markers) == 1 + 3 * len(ref_targets),
+              f"targets: {len(markers)} markers for {len(ref_targets)} targets")
+        poses = peer.got["poses"][0].poses
+        check(len(poses) == len(ref_targets), f"poses: {len(poses)} for {len(ref_targets)} targets")
+        for p, t in zip(poses, ref_targets):
+            best = t["input"]["best"]
+            check(np.allclose([p.position.x, p.position.y, p.position.z], [best["x"], best["y"], best["z"]],
+                              atol=1e-9), f"pose {p.position} is not target {t['rank']}'s best voxel {best}")
+        tf = peer.got["tf"][0].transforms
+        check(len(tf) == 1 and tf[0].header.frame_id == frame_id and tf[0].child_frame_id == "gtd_terrain"
+              and stamp_of(tf[0].header) == (7, 123456789), f"tf: {tf}")
+        log(f"stamps and frame_id preserved; {len(markers)} markers, {len(poses)} poses, TF {frame_id} -> gtd_terrain")
+
+        # 3: a malformed message, then 4: 20 frames at 10 Hz.
+        bad = cloud_message(xyz[:100], 8, 0, frame_id, point_step=2)
+        bad.row_step = 12 * 100  # the data is really 12-byte points: only point_step lies
+        peer.points.write(bad)
+        for k in peer.got:
+            peer.got[k].clear()
+        period = 1.0 / a.rate
+        burst = [serialized(peer.points, cloud_message(xyz, 100 + i, 0, frame_id)) for i in range(a.frames)]
+        start = time.monotonic()
+        for i, prepared in enumerate(burst):
+            while time.monotonic() < start + i * period:
+                time.sleep(0.001)
+            write(peer.points, prepared)
+        sent_s = time.monotonic() - start
+        log(f"sent {a.frames} frames in {sent_s:.2f} s")
+        last = (100 + a.frames - 1, 0)
+        peer.wait_for(lambda: any(stamp_of(x.header) == last for x in peer.got["map"]),
+                      "the outputs of the last frame", node, a.timeout)
+        want_received = 1 + 1 + a.frames
+
+        def diag_values():
+            for d in reversed(peer.got["diagnostics"]):
+                for s in d.status:
+                    return {kv.key: kv.value for kv in s.values}
+            return {}
+
+        def settled():
+            v = diag_values()
+            return (v and int(v["frames_received"]) == want_received
+                    and int(v["frames_processed"]) + int(v["frames_dropped"]) == want_received - 1)
+
+        peer.wait_for(settled, "diagnostics accounting for every frame", node, 30)
+        v = diag_values()
+        stamps = [stamp_of(x.header) for x in peer.got["map"]]
+        check(all(a_ < b for a_, b in zip(stamps, stamps[1:])), f"map stamps go back: {stamps}")
+        check(all(s[0] >= 100 for s in stamps), f"a map of the malformed or an old frame: {stamps}")
+        check(int(v["messages_malformed"]) == 1, f"diagnostics: {v}")
+        for k in ("targets", "poses", "tf"):
+            check(len(peer.got[k]) == len(stamps), f"{k}: {len(peer.got[k])} messages for {len(stamps)} maps")
+        processed_burst = len(stamps)
+        dropped = int(v["frames_dropped"])
+        log(f"burst: {a.frames} sent, {processed_burst} processed, {dropped} dropped for a newer frame, "
+            f"latency mean {v['latency_mean_ms']} ms, max {v['latency_max_ms']} ms, "
+            f"detect {v['detect_last_ms']} ms")
+    except Failure as e:
+        node.send_signal(signal.SIGINT)
+        node.wait(30)
+        node_log.close()
+        sys.stdout.write(open(node_log_path).read())
+        log(f"FAILED: {e}")
+        return 1
+    finally:
+        if node.poll() is None:
+            node.send_signal(signal.SIGINT)
+
+    # 5: clean shutdown.
+    try:
+        rc = node.wait(60)
+    except subprocess.TimeoutExpired:
+        node.kill()
+        log("FAILED: gtd node did not stop within 60 s of SIGINT")
+        return 1
+    node_log.close()
+    text = open(node_log_path).read()
+    try:
+        check(rc == 0, f"gtd node exited with {rc} on SIGINT")
+        bad_lines = [ln for ln in text.splitlines() if "skipped a malformed message" in ln]
+        check(len(bad_lines) == 1 and "point_step" in bad_lines[0] and "message 1" in bad_lines[0],
+              f"the malformed message is not logged once with its field: {bad_lines}")
+        lat = [float(x) for x in re.findall(r"latency ([0-9.]+) ms", text)]
+        check(len(lat) == 1 + processed_burst, f"{len(lat)} latency lines for {1 + processed_burst} frames")
+        log("latency per processed frame [ms]: " + " ".join(f"{x:.1f}" for x in lat))
+        log(f"node log: {bad_lines[0].strip()}")
+    except Failure as e:
+        sys.stdout.write(text)
+        log(f"FAILED: {e}")
+        return 1
+    log("passed")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
