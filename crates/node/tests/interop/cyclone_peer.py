@@ -14,7 +14,9 @@ publishes. Checks (each failure exits non-zero with the reason):
 4. 20 frames at 10 Hz: all received, every one either processed or dropped for a newer one
    (no backlog: the last frame's outputs arrive, stamps never go back), latency per frame
    reported by the node's log and its diagnostics;
-5. SIGINT stops the node cleanly (exit 0).
+5. SIGINT stops the node cleanly (exit 0);
+6. with the default input QoS (ROS's sensor-data profile, best effort) a best-effort Cyclone
+   publisher is heard too, and SIGTERM stops the node cleanly.
 
 Usage: cyclone_peer.py --gtd BIN --cloud FILE.pcd --preset NAME --work DIR
 """
@@ -565,6 +567,37 @@ def main():
         sys.stdout.write(text)
         log(f"FAILED: {e}")
         return 1
+    # 6: default (best-effort) input QoS, SIGTERM.
+    node = subprocess.Popen([a.gtd, "node", "--preset", a.preset, "-q"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, env=env)
+    try:
+        peer.points = DataWriter(peer.dp, Topic(peer.dp, "rt/points", PointCloud2),
+                                 qos=Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1)))
+        for k in peer.got:
+            peer.got[k].clear()
+        peer.wait_matched(node, 60)
+        # Best effort may lose a fragment of a large sample: resend until a map comes back.
+        sent = 0
+        end = time.monotonic() + a.timeout
+        while not peer.got["map"] and time.monotonic() < end:
+            if sent < 5:
+                peer.points.write(cloud_message(xyz, 200 + sent, 0, frame_id))
+                sent += 1
+            peer.wait_for(lambda: True, "", node, 1)
+            time.sleep(1.0)
+        check(peer.got["map"], "best effort: no map came back")
+        stamps = [stamp_of(m.header) for m in peer.got["map"]]
+        check(all(200 <= s[0] < 200 + sent for s in stamps), f"best effort: stamps {stamps}")
+        node.send_signal(signal.SIGTERM)
+        rc = node.wait(60)
+        check(rc == 0, f"gtd node exited with {rc} on SIGTERM")
+        log(f"best-effort input: {sent} sent, maps of {stamps} received; SIGTERM: exit 0")
+    except (Failure, subprocess.TimeoutExpired) as e:
+        log(f"FAILED: {e}")
+        return 1
+    finally:
+        if node.poll() is None:
+            node.kill()
     log("passed")
     return 0
 
