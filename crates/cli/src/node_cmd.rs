@@ -164,3 +164,43 @@ fn log_event(e: &Event, quiet: bool) {
         Event::Diagnostics(_) => {}
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Wrap {
+        #[command(flatten)]
+        a: NodeArgs,
+    }
+
+    fn args(v: &[&str]) -> NodeArgs {
+        Wrap::try_parse_from(std::iter::once("node").chain(v.iter().copied()))
+            .unwrap()
+            .a
+    }
+
+    #[test]
+    fn the_config_is_the_preset_with_the_options_on_top() {
+        let a = args(&["--preset", "scenario3-prescan", "--method", "thesis"]);
+        let c = node_config(&a).unwrap();
+        let p = gtd_pipeline::preset("scenario3-prescan").unwrap();
+        assert_eq!(
+            c.matching.graspability_threshold,
+            p.matching.graspability_threshold
+        );
+        assert_eq!(c.method, Method::Thesis);
+        assert_eq!(a.input, "/points");
+        assert!(!a.reliable);
+    }
+
+    #[test]
+    fn an_unknown_preset_is_a_usage_error_naming_it() {
+        let e = node_config(&args(&["--preset", "nope"])).unwrap_err();
+        assert!(e.to_string().contains("nope"), "{e}");
+        assert_eq!(e.exit_code(), 2);
+    }
+}
