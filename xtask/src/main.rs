@@ -9,12 +9,14 @@
 //!   points (default 20 M) against the untiled run and the documented bound.
 //! - `quality [--scenes N] [--write]` — the labelled quality benchmark of both methods
 //!   (docs/QUALITY.md); fails when method `gtd` misses its goals.
+//! - `ros2` — `gtd node` against Eclipse Cyclone DDS (Python `cyclonedds`) on loopback.
 
 mod bench;
 mod fixtures;
 mod fuzz;
 mod quality;
 mod realdata;
+mod ros2;
 mod tiles;
 
 use std::path::{Path, PathBuf};
@@ -29,6 +31,7 @@ fn main() -> ExitCode {
         Some("fuzz") => fuzz::run(&args[1..]),
         Some("quality") => quality::run(&args[1..]),
         Some("tiles") => tiles::run(&args[1..]),
+        Some("ros2") => ros2::run(&args[1..]),
         Some(other) => Err(format!("unknown task `{other}`\n{USAGE}")),
         None => Err(USAGE.to_string()),
     };
@@ -41,7 +44,7 @@ fn main() -> ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--write] | tiles [--points N] [--tile M]>";
+const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--write] | tiles [--points N] [--tile M] | ros2>";
 
 /// The workspace root (parent of this crate's directory).
 pub fn workspace_root() -> PathBuf {
