@@ -16,19 +16,30 @@ pub fn decode_cloud(payload: &[u8], what: &str) -> Result<DecodedCloud, RosError
     gtd_ros::decode_points(&cloud, what)
 }
 
-/// The targets of a detection as plain ROS-side data, in the input frame: the approach is
-/// down the terrain normal, the pose orientation the terrain frame's.
+/// The targets of a detection as plain ROS-side data, in the input frame. Method `gtd`: the
+/// grasp pose of the target's best voxel (approach = −pose approach, orientation = the pose's
+/// frame, z along the approach out of the surface); method `thesis` (no pose): down the terrain
+/// normal, the terrain frame's orientation.
 pub fn grasp_targets(d: &Detection) -> Vec<GraspTarget> {
     let rotation = DQuat::from_mat3(&d.frame.rotation);
     let normal = d.frame.rotation * DVec3::Z;
     d.targets
         .iter()
-        .map(|t| GraspTarget {
-            rank: u32::try_from(t.rank).unwrap_or(u32::MAX),
-            score: t.score,
-            position: t.best_input,
-            approach: -normal,
-            orientation: rotation,
+        .map(|t| {
+            let (approach, orientation) = match &t.pose {
+                Some(p) => (
+                    -p.input.approach,
+                    DQuat::from_mat3(&p.input.rotation()).normalize(),
+                ),
+                None => (-normal, rotation),
+            };
+            GraspTarget {
+                rank: u32::try_from(t.rank).unwrap_or(u32::MAX),
+                score: t.score,
+                position: t.best_input,
+                approach,
+                orientation,
+            }
         })
         .collect()
 }
@@ -112,6 +123,10 @@ mod tests {
     fn outputs_carry_the_detection_and_the_input_header_through_cdr() {
         let d = detection();
         assert!(!d.targets.is_empty(), "the primitive scene has targets");
+        assert!(
+            d.targets.iter().all(|t| t.pose.is_some()),
+            "method gtd gives poses"
+        );
         let out = frame_outputs(&header(), &d, TERRAIN_FRAME_ID, MarkerStyle::default());
         // Through the wire format, as a subscriber sees them.
         let map_bytes = gtd_ros::to_cdr(&out.map, "map").unwrap();
@@ -134,6 +149,12 @@ mod tests {
                 DVec3::new(p.position.x, p.position.y, p.position.z),
                 t.best_input
             );
+            // Method gtd: the pose's z axis is the grasp pose's approach (out of the surface).
+            if let Some(pose) = &t.pose {
+                let o = p.orientation;
+                let q = DQuat::from_xyzw(o.x, o.y, o.z, o.w);
+                assert!((q * DVec3::Z - pose.input.approach).length() < 1e-9);
+            }
         }
         let tf: TfMessage =
             gtd_ros::from_cdr_owned(&gtd_ros::to_cdr(&out.tf, "tf").unwrap(), "tf").unwrap();
