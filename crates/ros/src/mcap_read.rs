@@ -1,0 +1,138 @@
+//! The MCAP storage of a bag (or a bare `.mcap` file).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use crate::bag::{in_range, BagMessage, Flow, TimeRange, TopicInfo};
+use crate::RosError;
+
+fn mcap_err(path: &Path, context: Option<String>, e: impl std::fmt::Display) -> RosError {
+    RosError::Mcap {
+        path: path.to_path_buf(),
+        context,
+        message: e.to_string(),
+    }
+}
+
+fn read(path: &Path) -> Result<Vec<u8>, RosError> {
+    std::fs::read(path).map_err(|source| RosError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn type_of(channel: &mcap::Channel) -> String {
+    channel
+        .schema
+        .as_ref()
+        .map(|s| s.name.clone())
+        .unwrap_or_default()
+}
+
+/// Topics and first log time of an MCAP file held in memory: from the summary section when it
+/// has one, else from a scan of the messages (a truncated file lists what precedes the cut).
+pub fn topics_of(path: &Path, bytes: &[u8]) -> Result<(Vec<TopicInfo>, Option<u64>), RosError> {
+    if let Ok(Some(summary)) = mcap::Summary::read(bytes) {
+        if let Some(stats) = &summary.stats {
+            let mut topics: BTreeMap<String, TopicInfo> = BTreeMap::new();
+            for (id, ch) in &summary.channels {
+                let count = stats.channel_message_counts.get(id).copied().unwrap_or(0);
+                topics
+                    .entry(ch.topic.clone())
+                    .and_modify(|t| t.message_count += count)
+                    .or_insert(TopicInfo {
+                        name: ch.topic.clone(),
+                        type_name: type_of(ch),
+                        message_count: count,
+                    });
+            }
+            let start = (stats.message_count > 0).then_some(stats.message_start_time);
+            return Ok((topics.into_values().collect(), start));
+        }
+    }
+    let stream = mcap::MessageStream::new(bytes).map_err(|e| mcap_err(path, None, e))?;
+    let mut topics: BTreeMap<String, TopicInfo> = BTreeMap::new();
+    let mut start: Option<u64> = None;
+    for message in stream {
+        let Ok(m) = message else { break };
+        start = Some(start.map_or(m.log_time, |s| s.min(m.log_time)));
+        topics
+            .entry(m.channel.topic.clone())
+            .and_modify(|t| t.message_count += 1)
+            .or_insert(TopicInfo {
+                name: m.channel.topic.clone(),
+                type_name: type_of(&m.channel),
+                message_count: 1,
+            });
+    }
+    Ok((topics.into_values().collect(), start))
+}
+
+pub(crate) fn topics(path: &Path) -> Result<(Vec<TopicInfo>, Option<u64>), RosError> {
+    topics_of(path, &read(path)?)
+}
+
+/// Visits the messages of `topic` in an MCAP file held in memory. `index` counts the topic's
+/// messages across files.
+pub fn messages_of<E: From<RosError>>(
+    path: &Path,
+    bytes: &[u8],
+    topic: &str,
+    range: TimeRange,
+    index: &mut u64,
+    visit: &mut impl FnMut(BagMessage<'_>) -> Result<Flow, E>,
+) -> Result<Flow, E> {
+    let stream = mcap::MessageStream::new(bytes).map_err(|e| mcap_err(path, None, e))?;
+    for message in stream {
+        let m = message.map_err(|e| {
+            mcap_err(
+                path,
+                Some(format!(
+                    "reading topic {topic} after message {index}",
+                    index = *index
+                )),
+                e,
+            )
+        })?;
+        if m.channel.topic != topic {
+            continue;
+        }
+        if m.channel.message_encoding != "cdr" {
+            return Err(mcap_err(
+                path,
+                Some(format!("topic {topic} message {}", *index)),
+                format!(
+                    "message encoding `{}` is not cdr",
+                    m.channel.message_encoding
+                ),
+            )
+            .into());
+        }
+        let i = *index;
+        *index += 1;
+        if !in_range(&range, m.log_time) {
+            continue;
+        }
+        let flow = visit(BagMessage {
+            topic,
+            index: i,
+            log_time_ns: m.log_time,
+            data: &m.data,
+        })?;
+        if flow == Flow::Stop {
+            return Ok(Flow::Stop);
+        }
+    }
+    Ok(Flow::Continue)
+}
+
+pub(crate) fn messages<E: From<RosError>>(
+    path: &Path,
+    topic: &str,
+    range: TimeRange,
+    index: &mut u64,
+    visit: &mut impl FnMut(BagMessage<'_>) -> Result<Flow, E>,
+) -> Result<Flow, E> {
+    let bytes = read(path)?;
+    messages_of(path, &bytes, topic, range, index, visit)
+}
