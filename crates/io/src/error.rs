@@ -84,6 +84,12 @@ pub enum IoError {
         /// What is wrong.
         message: String,
     },
+    /// A LAS or LAZ file could not be read.
+    #[error("LAS/LAZ: {message}")]
+    Las {
+        /// What is wrong, with the point index when known.
+        message: String,
+    },
     /// A PNG could not be decoded or encoded, or is not a depth image.
     #[error("PNG: {message}")]
     Png {

@@ -10,6 +10,8 @@
 //!   `binary_big_endian`; the vertex element as typed [`Column`]s, other elements skipped.
 //! - PNG ([`read_depth_png`], [`write_depth_png`], [`write_rgb_png`]): 16-bit grayscale depth,
 //!   8-bit RGB renders.
+//! - LAS 1.0–1.4 and LAZ input ([`read_las`], [`read_las_file`]): f64 coordinates through the
+//!   file's scale and offset.
 //!
 //! Points cross the crate boundary as [`glam::DVec3`] in the file's units (metres for every
 //! cloud of this project). Readers are hostile-input safe: they never panic, validate every
@@ -34,6 +36,7 @@
 mod column;
 mod depth_png;
 mod error;
+mod las;
 mod pcd;
 mod ply;
 
@@ -44,6 +47,7 @@ use glam::{DQuat, DVec3};
 pub use column::{Column, ColumnData, ScalarType};
 pub use depth_png::{read_depth_png, write_depth_png, write_rgb_png, MAX_IMAGE_PIXELS};
 pub use error::{IoError, WithPath};
+pub use las::{read_las, read_las_file, LAS_BATCH_POINTS};
 pub use pcd::MAX_PCD_UNCOMPRESSED_BYTES;
 pub use pcd::{
     read_pcd, read_pcd_file, write_pcd, write_pcd_with, write_pcd_with_options, PcdFormat,
@@ -121,6 +125,8 @@ pub fn read_cloud(bytes: &[u8]) -> Result<PointCloud, IoError> {
         read_ply_cloud(bytes)
     } else if pcd::looks_like_pcd(bytes) {
         read_pcd(bytes)
+    } else if las::looks_like_las(bytes) {
+        read_las(bytes.to_vec())
     } else {
         Err(IoError::UnknownFormat {
             message: "neither a `ply` magic line nor a PCD header keyword at the start".into(),
@@ -128,7 +134,7 @@ pub fn read_cloud(bytes: &[u8]) -> Result<PointCloud, IoError> {
     }
 }
 
-/// Reads a `.pcd` or `.ply` file (by extension, case-insensitive; by content otherwise).
+/// Reads a `.pcd`, `.ply`, `.las` or `.laz` file (by extension, case-insensitive; by content otherwise).
 /// Errors name the file.
 ///
 /// ```rust
@@ -155,6 +161,7 @@ pub fn read_cloud_file(path: &Path) -> Result<PointCloud, IoError> {
     match extension.as_deref() {
         Some("pcd") => read_pcd_file(path),
         Some("ply") => read_ply_file(path),
+        Some("las" | "laz") => read_las_file(path),
         _ => {
             let bytes = std::fs::read(path).with_path(path)?;
             read_cloud(&bytes).with_path(path)
