@@ -18,8 +18,9 @@ report.json, curvature_map.ply, targets.csv, targets.json; with --export-voxels 
 with --png the rendered images; with --html view.html.\n\nExample:\n  gtd detect ../shared/data/artificial_rocks.pcd --preset scenario4-prescan -o out/"
 )]
 pub struct DetectArgs {
-    /// Input point cloud (.pcd or .ply). Omit when using --rig/--depth.
-    #[arg(value_name = "CLOUD", required_unless_present = "rig")]
+    /// Input point cloud (.pcd, .ply, .las or .laz) or ROS 2 bag (a folder with metadata.yaml,
+    /// a .mcap or a .db3 file). Omit when using --rig/--depth.
+    #[arg(value_name = "CLOUD|BAG", required_unless_present = "rig")]
     pub cloud: Option<PathBuf>,
     /// Camera rig file (TOML) for depth-image input; needs --depth.
     #[arg(long, requires = "depth", value_name = "RIG.toml")]
@@ -92,6 +93,9 @@ pub struct DetectArgs {
     /// No progress or summary on stderr/stdout.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Options for a bag input.
+    #[command(flatten)]
+    pub bag: crate::bag_cmd::BagArgs,
 }
 
 /// Mask model on the command line.
@@ -171,10 +175,10 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
     Ok(c)
 }
 
-/// Runs `gtd detect`.
-pub fn run(a: &DetectArgs) -> Result<(), CliError> {
+/// The pipeline of the effective config, with the `--mask-csv` mask if given.
+pub fn build_pipeline(a: &DetectArgs) -> Result<Pipeline, CliError> {
     let config = effective_config(a)?;
-    let pipeline = match &a.mask_csv {
+    Ok(match &a.mask_csv {
         Some(path) => {
             let text = std::fs::read_to_string(path).map_err(|e| CliError::file(path, e))?;
             let h_add = usize::try_from(config.matching.h_add).unwrap_or(0);
@@ -183,7 +187,15 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
             Pipeline::with_mask(config, mask)?
         }
         None => Pipeline::new(config)?,
-    };
+    })
+}
+
+/// Runs `gtd detect`.
+pub fn run(a: &DetectArgs) -> Result<(), CliError> {
+    if let Some(path) = a.cloud.as_deref().filter(|p| gtd_ros::is_bag(p)) {
+        return crate::bag_cmd::run(a, path);
+    }
+    let pipeline = build_pipeline(a)?;
     let progress = crate::progress::Progress::new(a.quiet, "detecting");
 
     let read_start = Instant::now();
@@ -229,6 +241,7 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
     progress.set("writing maps");
     let map_inputs = MapInputs {
         input_label: &input_label,
+        input_frame_id: None,
         pipeline: &pipeline,
         detection: &detection,
         frame: a.frame,

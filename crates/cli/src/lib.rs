@@ -6,6 +6,7 @@
 //! Exit status: 0 success, 1 input or processing error, 2 usage error. Every error names the
 //! file, field or parameter at fault.
 
+pub mod bag_cmd;
 pub mod depth_input;
 pub mod detect;
 pub mod error;
@@ -36,8 +37,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Detect graspable points and targets in a point cloud (.pcd or .ply).
-    Detect(detect::DetectArgs),
+    /// Detect graspable points and targets in a point cloud (.pcd, .ply, .las, .laz) or a ROS 2 bag.
+    Detect(Box<detect::DetectArgs>),
     /// Print the gripper mask for a gripper and voxel size.
     Mask(mask_cmd::MaskArgs),
     /// Evaluate a graspability map (or a score table) against field-test labels: ROC, AUC, accuracy.

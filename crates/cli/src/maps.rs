@@ -28,6 +28,8 @@ pub enum FrameChoice {
 pub struct MapInputs<'a> {
     /// Input description for the report.
     pub input_label: &'a str,
+    /// The input's coordinate frame id (a ROS `frame_id`), when known.
+    pub input_frame_id: Option<&'a str>,
     /// The pipeline that ran.
     pub pipeline: &'a Pipeline,
     /// Its result.
@@ -267,6 +269,7 @@ pub fn report_json(m: &MapInputs) -> Value {
         "tool": "gtd",
         "version": env!("CARGO_PKG_VERSION"),
         "input": m.input_label,
+        "input_frame_id": m.input_frame_id,
         "points": {
             "read": d.input_points + m.reader_dropped_non_finite,
             "non_finite_dropped": d.dropped_non_finite + m.reader_dropped_non_finite,

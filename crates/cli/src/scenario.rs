@@ -193,6 +193,7 @@ pub fn run_demo(a: &DemoArgs) -> Result<(), CliError> {
     );
     let outputs = maps::build_outputs(&MapInputs {
         input_label: &label,
+        input_frame_id: None,
         pipeline: &pipeline,
         detection: &detection,
         frame: FrameChoice::Input,

@@ -1,0 +1,276 @@
+//! `gtd detect BAG` end to end on the bags written by Python `rosbags`
+//! (crates/ros/tests/fixtures/make_bags.py), against the file-based run on the same cloud; and
+//! LAS / LAZ written by Python `laspy` against the PCD of the same points.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use gtd_ros::msg::{type_name, MarkerArray, PointCloud2, PoseArray, TfMessage, Time};
+use gtd_ros::{Bag, Flow, RosError, TimeRange};
+use serde_json::Value;
+
+/// Options that give the tiny fixture cloud graspable voxels and targets.
+const OPTS: [&str; 4] = ["--gripper", "hubrobo", "--threshold", "0.3"];
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gtd"))
+        .args(args)
+        .args(OPTS)
+        .arg("-q")
+        .output()
+        .unwrap()
+}
+
+fn ok(args: &[&str]) {
+    let o = run(args);
+    assert!(
+        o.status.success(),
+        "gtd {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+fn fixture(rel: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(rel)
+        .display()
+        .to_string()
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gtd-bag-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn json(p: &Path) -> Value {
+    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+}
+
+fn sorted_bits(v: impl IntoIterator<Item = f32>) -> Vec<u32> {
+    let mut b: Vec<u32> = v.into_iter().map(f32::to_bits).collect();
+    b.sort_unstable();
+    b
+}
+
+/// Every payload of `topic` in the MCAP at `path`.
+fn payloads(path: &Path, topic: &str) -> Vec<Vec<u8>> {
+    let bag = Bag::open(path).unwrap();
+    let mut out = Vec::new();
+    bag.for_each_message(topic, TimeRange::default(), |m| {
+        out.push(m.data.to_vec());
+        Ok::<_, RosError>(Flow::Continue)
+    })
+    .unwrap();
+    out
+}
+
+#[test]
+fn bag_round_trip_matches_the_file_based_run() {
+    let dir = temp("roundtrip");
+    let file_out = dir.join("file");
+    ok(&[
+        "detect",
+        &fixture("ros/tests/fixtures/cloud.pcd"),
+        "-o",
+        s(&file_out),
+    ]);
+    let map = gtd_io::read_cloud_file(&file_out.join("graspability_map.ply")).unwrap();
+    let expected = sorted_bits(map.extra("graspability").unwrap().iter().map(|&g| g as f32));
+    let targets = json(&file_out.join("targets.json"))["targets"]
+        .as_array()
+        .unwrap()
+        .len();
+    assert!(targets > 0 && !expected.is_empty());
+
+    for bag in ["bag_mcap", "bag_sqlite"] {
+        let out = dir.join(bag);
+        let mcap = dir.join(format!("{bag}.mcap"));
+        ok(&[
+            "detect",
+            &fixture(&format!("ros/tests/fixtures/{bag}")),
+            "--mcap-out",
+            s(&mcap),
+            "--maps",
+            "-o",
+            s(&out),
+        ]);
+        // --maps: the usual files of the last message, identical to the file-based run.
+        assert_eq!(
+            std::fs::read(out.join("graspability_map.ply")).unwrap(),
+            std::fs::read(file_out.join("graspability_map.ply")).unwrap(),
+            "{bag}"
+        );
+        assert_eq!(
+            json(&out.join("report.json"))["input_frame_id"],
+            "lidar_link"
+        );
+        let summary = json(&out.join("summary.json"));
+        let messages = summary["messages"].as_array().unwrap();
+        assert_eq!(messages.len(), 3, "{bag}");
+        for (k, m) in messages.iter().enumerate() {
+            assert_eq!(m["index"], k as u64);
+            assert_eq!(m["points"], 256);
+            assert_eq!(m["targets"], targets as u64);
+            assert_eq!(m["frame_id"], "lidar_link");
+        }
+        assert_eq!(messages[2]["non_finite_dropped"], 2);
+
+        let maps = payloads(&mcap, "/gtd/graspability_map");
+        assert_eq!(maps.len(), 3);
+        for (k, bytes) in maps.iter().enumerate() {
+            let cloud: PointCloud2 = gtd_ros::from_cdr(bytes, "map").unwrap();
+            let g = gtd_ros::float32_field(&cloud, "graspability", "map").unwrap();
+            assert_eq!(g.len(), expected.len());
+            assert_eq!(sorted_bits(g), expected, "{bag} message {k}");
+            assert_eq!(cloud.header.frame_id, "lidar_link");
+            assert_eq!(
+                cloud.header.stamp,
+                Time {
+                    sec: 100,
+                    nanosec: 250_000_000 * (k as u32 + 1)
+                }
+            );
+        }
+        for bytes in payloads(&mcap, "/gtd/targets") {
+            let m: MarkerArray = gtd_ros::from_cdr_owned(&bytes, "markers").unwrap();
+            assert_eq!(m.markers.len(), 1 + 3 * targets);
+            assert!(m.markers.iter().all(|m| m.header.frame_id == "lidar_link"));
+        }
+        for bytes in payloads(&mcap, "/gtd/target_poses") {
+            let p: PoseArray = gtd_ros::from_cdr_owned(&bytes, "poses").unwrap();
+            assert_eq!(p.poses.len(), targets);
+        }
+        let tfs = payloads(&mcap, "/tf");
+        assert_eq!(tfs.len(), 3);
+        let tf: TfMessage = gtd_ros::from_cdr_owned(&tfs[1], "tf").unwrap();
+        assert_eq!(tf.transforms[0].header.frame_id, "lidar_link");
+        assert_eq!(tf.transforms[0].child_frame_id, "gtd_terrain");
+        assert_eq!(tf.transforms[0].header.stamp.nanosec, 500_000_000);
+        let out_bag = Bag::open(&mcap).unwrap();
+        assert_eq!(
+            out_bag.topic("/gtd/targets").unwrap().type_name,
+            type_name::MARKER_ARRAY
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn every_start_end_and_distro() {
+    let dir = temp("select");
+    let bag = fixture("ros/tests/fixtures/bag_mcap/bag_mcap.mcap");
+    let indices = |out: &Path| -> Vec<u64> {
+        json(&out.join("summary.json"))["messages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m["index"].as_u64().unwrap())
+            .collect()
+    };
+    ok(&["detect", &bag, "--every", "2", "-o", s(&dir.join("a"))]);
+    assert_eq!(indices(&dir.join("a")), [0, 2]);
+    ok(&[
+        "detect",
+        &bag,
+        "--start",
+        "0.2",
+        "--end",
+        "0.4",
+        "-o",
+        s(&dir.join("b")),
+    ]);
+    assert_eq!(indices(&dir.join("b")), [1]);
+    for (distro, strip) in [("humble", false), ("jazzy", true)] {
+        let mcap = dir.join(format!("{distro}.mcap"));
+        ok(&[
+            "detect",
+            &bag,
+            "--ros-distro",
+            distro,
+            "--curvature-topic",
+            "--mcap-out",
+            s(&mcap),
+            "-o",
+            s(&dir.join(distro)),
+        ]);
+        // The summary section keeps the schema records uncompressed.
+        let bytes = std::fs::read(&mcap).unwrap();
+        let has = bytes.windows(11).any(|w| w == b"ARROW_STRIP");
+        assert_eq!(has, strip, "{distro}");
+        assert_eq!(payloads(&mcap, "/gtd/curvature_map").len(), 3);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bag_errors_name_topic_and_message() {
+    let dir = temp("errors");
+    let o = run(&[
+        "detect",
+        &fixture("ros/tests/fixtures/bag_sqlite"),
+        "--topic",
+        "/lidar",
+        "-o",
+        s(&dir),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("no topic /lidar") && e.contains("/points (3 messages)"),
+        "{e}"
+    );
+
+    let bytes = std::fs::read(fixture("ros/tests/fixtures/bag_mcap/bag_mcap.mcap")).unwrap();
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let o = run(&[
+        "detect",
+        s(&cut),
+        "--topic",
+        "/points",
+        "-o",
+        s(&dir.join("o")),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("cut.mcap") && e.contains("topic /points after message"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn las_and_laz_give_the_map_of_the_pcd() {
+    let dir = temp("las");
+    ok(&[
+        "detect",
+        &fixture("ros/tests/fixtures/cloud.pcd"),
+        "-o",
+        s(&dir.join("pcd")),
+    ]);
+    let expected = std::fs::read(dir.join("pcd/graspability_map.ply")).unwrap();
+    for name in ["cloud_v12.las", "cloud_v14.las", "cloud.laz"] {
+        let out = dir.join(name);
+        ok(&[
+            "detect",
+            &fixture(&format!("io/tests/fixtures/las/{name}")),
+            "-o",
+            s(&out),
+        ]);
+        assert_eq!(
+            std::fs::read(out.join("graspability_map.ply")).unwrap(),
+            expected,
+            "{name}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
