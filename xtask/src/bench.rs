@@ -282,8 +282,96 @@ fn scaling(runs: usize) -> Result<Value, String> {
     }))
 }
 
+/// Messages per second of `gtd detect BAG --mcap-out`: a 30-message MCAP bag of the real-time
+/// cycle's merged cloud (FLOAT32 PointCloud2), read, decoded, detected (scenario4-realtime)
+/// and written back as map, markers, poses and TF into an in-memory MCAP.
+fn ros_bag_throughput() -> Result<Value, String> {
+    use gtd_ros::msg::{type_name, Header, PointCloud2, PointField, Time};
+    const MESSAGES: usize = 30;
+    let scene = gtd_scene::Scene::rocks(1);
+    let rig = gtd_merge::Rig::scar_e();
+    let pose = gtd_scene::robot_pose(0.0, 0.0, 0.35, 0.0, 0.0, 0.0);
+    let images = gtd_scene::render_depth(&scene, &rig, &pose).map_err(|e| e.to_string())?;
+    let mut cloud = gtd_merge::merge(&rig, &images).map_err(|e| e.to_string())?;
+    cloud.retain(|p| p.is_finite());
+    let data: Vec<u8> = cloud
+        .iter()
+        .flat_map(|p| [p.x as f32, p.y as f32, p.z as f32])
+        .flat_map(f32::to_le_bytes)
+        .collect();
+    let field = |name: &str, offset| PointField {
+        name: name.into(),
+        offset,
+        datatype: PointField::FLOAT32,
+        count: 1,
+    };
+    let dir = std::env::temp_dir().join(format!("gtd-bench-bag-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    let bag_path = dir.join("cycle.mcap");
+    let mut w = gtd_ros::McapWriter::create(&bag_path, gtd_ros::RosDistro::Jazzy)
+        .map_err(|e| e.to_string())?;
+    for k in 0..MESSAGES {
+        let msg = PointCloud2 {
+            header: Header {
+                stamp: Time {
+                    sec: k as i32,
+                    nanosec: 0,
+                },
+                frame_id: "base_link".into(),
+            },
+            height: 1,
+            width: cloud.len() as u32,
+            fields: vec![field("x", 0), field("y", 4), field("z", 8)],
+            is_bigendian: false,
+            point_step: 12,
+            row_step: 12 * cloud.len() as u32,
+            data: std::borrow::Cow::Borrowed(&data),
+            is_dense: true,
+        };
+        w.write(
+            "/points",
+            type_name::POINT_CLOUD2,
+            k as u64 * 1_000_000_000,
+            &msg,
+        )
+        .map_err(|e| e.to_string())?;
+    }
+    w.finish().map_err(|e| e.to_string())?;
+    let p = Pipeline::new(preset("scenario4-realtime")?).map_err(|e| e.to_string())?;
+    let t = Instant::now();
+    let bag = gtd_ros::Bag::open(&bag_path).map_err(|e| e.to_string())?;
+    let mut out = gtd_ros::McapWriter::new(
+        std::io::Cursor::new(Vec::new()),
+        gtd_ros::RosDistro::Jazzy,
+        "bench",
+    )
+    .map_err(|e| e.to_string())?;
+    let mut n = 0;
+    bag.for_each_message("/points", gtd_ros::TimeRange::default(), |m| {
+        let c = gtd_ros::decode_point_cloud_message(&m)?;
+        let d = p
+            .run(&c.points)
+            .map_err(|e| gtd_cli::CliError::Input(e.to_string()))?;
+        gtd_cli::bag_cmd::write_messages(&mut out, &c.header, m.log_time_ns, &d, false)?;
+        n += 1;
+        Ok::<_, gtd_cli::CliError>(gtd_ros::Flow::Continue)
+    })
+    .map_err(|e| e.to_string())?;
+    let bytes = out.finish().map_err(|e| e.to_string())?.into_inner().len();
+    let s = t.elapsed().as_secs_f64();
+    std::fs::remove_dir_all(&dir).ok();
+    Ok(
+        json!({"messages": n, "points_per_message": cloud.len(), "seconds": s,
+        "messages_per_second": n as f64 / s, "output_mcap_bytes": bytes}),
+    )
+}
+
 /// `cargo xtask bench`.
 pub fn run(args: &[String]) -> Result<(), String> {
+    if args.first().map(String::as_str) == Some("--ros-bag") {
+        println!("{}", ros_bag_throughput()?);
+        return Ok(());
+    }
     if args.first().map(String::as_str) == Some("--case") {
         let case = args.get(1).ok_or("--case NAME")?;
         let runs = args.get(2).and_then(|r| r.parse().ok()).unwrap_or(10);
@@ -364,8 +452,18 @@ pub fn run(args: &[String]) -> Result<(), String> {
         "fitted exponent: {:.3}",
         scaling["exponent"].as_f64().unwrap_or(f64::NAN)
     );
+    let out = Command::new(&exe)
+        .args(["bench", "--ros-bag"])
+        .output()
+        .map_err(|e| e.to_string())?;
+    let ros_bag: Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap_or(Value::Null);
+    println!(
+        "ros-bag (30-message MCAP of the real-time cycle's cloud, detect + MCAP out): {:.2} messages/s",
+        ros_bag["messages_per_second"].as_f64().unwrap_or(f64::NAN)
+    );
     if let Some(path) = json_out {
-        let doc = json!({"runs": runs, "cases": results, "scaling": scaling});
+        let doc = json!({"runs": runs, "cases": results, "scaling": scaling, "ros_bag": ros_bag});
         std::fs::write(
             &path,
             serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?,

@@ -18,7 +18,7 @@ use std::time::Instant;
 use crate::workspace_root;
 
 /// Every fuzz target in `fuzz/fuzz_targets/`.
-pub const TARGETS: [&str; 4] = ["pcd_reader", "ply_reader", "depth_rig", "config"];
+pub const TARGETS: [&str; 5] = ["pcd_reader", "ply_reader", "depth_rig", "config", "ros_bag"];
 
 struct Options {
     seconds: u64,
