@@ -543,6 +543,7 @@ pub fn from_cdr_owned<T: DeserializeOwned>(bytes: &[u8], what: &str) -> Result<T
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
+    use proptest::prelude::*;
 
     #[test]
     fn header_cdr_layout_is_the_ros_one() {
@@ -580,6 +581,70 @@ mod tests {
         )
         .unwrap_err();
         assert!(matches!(e, RosError::Cdr { .. }), "{e}");
+    }
+
+    fn arb_header() -> impl Strategy<Value = Header> {
+        (any::<i32>(), any::<u32>(), "[a-z_/]{0,12}").prop_map(|(sec, nanosec, frame_id)| Header {
+            stamp: Time { sec, nanosec },
+            frame_id,
+        })
+    }
+
+    fn arb_cloud() -> impl Strategy<Value = PointCloud2<'static>> {
+        (
+            arb_header(),
+            any::<(u32, u32, bool, u32, u32, bool)>(),
+            proptest::collection::vec(
+                ("[a-z]{1,8}", any::<u32>(), any::<u8>(), any::<u32>()),
+                0..5,
+            ),
+            proptest::collection::vec(any::<u8>(), 0..64),
+        )
+            .prop_map(
+                |(header, (height, width, be, step, row, dense), fields, data)| PointCloud2 {
+                    header,
+                    height,
+                    width,
+                    fields: fields
+                        .into_iter()
+                        .map(|(name, offset, datatype, count)| PointField {
+                            name,
+                            offset,
+                            datatype,
+                            count,
+                        })
+                        .collect(),
+                    is_bigendian: be,
+                    point_step: step,
+                    row_step: row,
+                    data: Cow::Owned(data),
+                    is_dense: dense,
+                },
+            )
+    }
+
+    proptest! {
+        /// Encoding then decoding gives the message back, from a little- or a big-endian
+        /// payload alike.
+        #[test]
+        fn cdr_round_trip_both_endiannesses(cloud in arb_cloud(), text in ".{0,20}", id: i32) {
+            let le = to_cdr(&cloud, "m").unwrap();
+            prop_assert_eq!(&from_cdr::<PointCloud2>(&le, "m").unwrap(), &cloud);
+            let mut be = vec![0u8, 0, 0, 0];
+            cdr_encoding::to_writer::<_, BigEndian, _>(&mut be, &cloud).unwrap();
+            prop_assert_eq!(&from_cdr::<PointCloud2>(&be, "m").unwrap(), &cloud);
+            let markers = MarkerArray { markers: vec![Marker { id, text, ..Marker::default() }] };
+            let bytes = to_cdr(&markers, "m").unwrap();
+            prop_assert_eq!(from_cdr_owned::<MarkerArray>(&bytes, "m").unwrap(), markers);
+        }
+
+        /// Any truncation of a valid payload is an error, never a panic.
+        #[test]
+        fn truncated_payloads_are_errors(cloud in arb_cloud(), cut in 0usize..1000) {
+            let bytes = to_cdr(&cloud, "m").unwrap();
+            let cut = cut % bytes.len();
+            prop_assert!(from_cdr::<PointCloud2>(&bytes[..cut], "m").is_err());
+        }
     }
 
     #[test]
