@@ -78,6 +78,27 @@ pub struct BagArgs {
     pub ros_distro: DistroArg,
 }
 
+impl BagArgs {
+    /// Refuses bag options given with an input that is not a bag.
+    pub fn check_unused(&self) -> Result<(), CliError> {
+        let given = [
+            ("--topic", self.topic.is_some()),
+            ("--every", self.every != 1),
+            ("--start", self.start.is_some()),
+            ("--end", self.end.is_some()),
+            ("--mcap-out", self.mcap_out.is_some()),
+            ("--maps", self.maps),
+            ("--curvature-topic", self.curvature_topic),
+        ];
+        match given.iter().find(|(_, set)| *set) {
+            Some((flag, _)) => Err(CliError::Usage(format!(
+                "{flag} needs a ROS 2 bag input (a folder with metadata.yaml, a .mcap or a .db3 file)"
+            ))),
+            None => Ok(()),
+        }
+    }
+}
+
 fn ros_err(e: RosError) -> CliError {
     CliError::Input(e.to_string())
 }

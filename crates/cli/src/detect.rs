@@ -195,6 +195,7 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
     if let Some(path) = a.cloud.as_deref().filter(|p| gtd_ros::is_bag(p)) {
         return crate::bag_cmd::run(a, path);
     }
+    a.bag.check_unused()?;
     let pipeline = build_pipeline(a)?;
     let progress = crate::progress::Progress::new(a.quiet, "detecting");
 

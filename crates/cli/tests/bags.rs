@@ -228,6 +228,17 @@ fn bag_errors_name_topic_and_message() {
         "{e}"
     );
 
+    let o = run(&[
+        "detect",
+        &fixture("ros/tests/fixtures/cloud.pcd"),
+        "--mcap-out",
+        s(&dir.join("x.mcap")),
+        "-o",
+        s(&dir),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--mcap-out needs a ROS 2 bag"));
+
     let bytes = std::fs::read(fixture("ros/tests/fixtures/bag_mcap/bag_mcap.mcap")).unwrap();
     let cut = dir.join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
