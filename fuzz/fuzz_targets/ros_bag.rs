@@ -9,7 +9,13 @@ use gtd_ros::msg::{MarkerArray, PointCloud2, TfMessage};
 use gtd_ros::{Flow, RosError, TimeRange};
 use libfuzzer_sys::fuzz_target;
 
+static QUIET_CAUGHT_PANICS: std::sync::Once = std::sync::Once::new();
+
 fuzz_target!(|data: &[u8]| {
+    // gtd-ros catches panics of the `mcap` parser (it has an overflow on malformed chunks) and
+    // returns an error; libfuzzer-sys's hook would abort on those caught panics too. A panic
+    // that escapes still aborts: libfuzzer-sys catches the unwind and aborts.
+    QUIET_CAUGHT_PANICS.call_once(|| std::panic::set_hook(Box::new(|_| {})));
     let path = Path::new("fuzz.mcap");
     if let Ok((topics, _)) = gtd_ros::mcap_read::topics_of(path, data) {
         for t in topics {

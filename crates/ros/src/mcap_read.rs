@@ -14,6 +14,14 @@ fn mcap_err(path: &Path, context: Option<String>, e: impl std::fmt::Display) -> 
     }
 }
 
+/// Runs a call into the `mcap` crate, turning a panic of that parser on malformed input into
+/// an error (the fuzzer found one: an integer overflow on a chunk record length in
+/// `mcap` 0.26's linear reader).
+fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
+        .map_err(|_| "malformed MCAP (the MCAP parser gave up on it)".to_string())
+}
+
 fn read(path: &Path) -> Result<Vec<u8>, RosError> {
     std::fs::read(path).map_err(|source| RosError::Io {
         path: path.to_path_buf(),
@@ -32,7 +40,7 @@ fn type_of(channel: &mcap::Channel) -> String {
 /// Topics and first log time of an MCAP file held in memory: from the summary section when it
 /// has one, else from a scan of the messages (a truncated file lists what precedes the cut).
 pub fn topics_of(path: &Path, bytes: &[u8]) -> Result<(Vec<TopicInfo>, Option<u64>), RosError> {
-    if let Ok(Some(summary)) = mcap::Summary::read(bytes) {
+    if let Ok(Ok(Some(summary))) = guarded(|| mcap::Summary::read(bytes)) {
         if let Some(stats) = &summary.stats {
             let mut topics: BTreeMap<String, TopicInfo> = BTreeMap::new();
             for (id, ch) in &summary.channels {
@@ -50,10 +58,10 @@ pub fn topics_of(path: &Path, bytes: &[u8]) -> Result<(Vec<TopicInfo>, Option<u6
             return Ok((topics.into_values().collect(), start));
         }
     }
-    let stream = mcap::MessageStream::new(bytes).map_err(|e| mcap_err(path, None, e))?;
+    let mut stream = mcap::MessageStream::new(bytes).map_err(|e| mcap_err(path, None, e))?;
     let mut topics: BTreeMap<String, TopicInfo> = BTreeMap::new();
     let mut start: Option<u64> = None;
-    for message in stream {
+    while let Ok(Some(message)) = guarded(|| stream.next()) {
         let Ok(m) = message else { break };
         start = Some(start.map_or(m.log_time, |s| s.min(m.log_time)));
         topics
@@ -82,8 +90,19 @@ pub fn messages_of<E: From<RosError>>(
     index: &mut u64,
     visit: &mut impl FnMut(BagMessage<'_>) -> Result<Flow, E>,
 ) -> Result<Flow, E> {
-    let stream = mcap::MessageStream::new(bytes).map_err(|e| mcap_err(path, None, e))?;
-    for message in stream {
+    let mut stream = mcap::MessageStream::new(bytes).map_err(|e| mcap_err(path, None, e))?;
+    loop {
+        let next = guarded(|| stream.next()).map_err(|e| {
+            mcap_err(
+                path,
+                Some(format!(
+                    "reading topic {topic} after message {index}",
+                    index = *index
+                )),
+                e,
+            )
+        })?;
+        let Some(message) = next else { break };
         let m = message.map_err(|e| {
             mcap_err(
                 path,

@@ -252,3 +252,27 @@ fn metadata_paths_may_not_leave_the_folder() {
     assert!(matches!(Bag::open(&dir), Err(RosError::Bag { .. })));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn mcap_parser_panic_found_by_the_fuzzer_is_an_error() {
+    // A chunk whose inner record length overflows `mcap` 0.26's linear reader.
+    let path = fixture("fuzz/chunk-record-length-overflow.mcap");
+    let bytes = std::fs::read(&path).unwrap();
+    let (topics, _) = gtd_ros::mcap_read::topics_of(&path, &bytes).unwrap();
+    for t in topics {
+        let r = gtd_ros::mcap_read::messages_of(
+            &path,
+            &bytes,
+            &t.name,
+            TimeRange::default(),
+            &mut 0,
+            &mut |m| {
+                let _ = decode_point_cloud_message(&m);
+                Ok::<_, RosError>(Flow::Continue)
+            },
+        );
+        if let Err(e) = r {
+            assert!(matches!(e, RosError::Mcap { .. }), "{e}");
+        }
+    }
+}
