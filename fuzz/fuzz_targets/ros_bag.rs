@@ -38,6 +38,10 @@ fuzz_target!(|data: &[u8]| {
         if let Ok(d) = gtd_ros::decode_points(&cloud, "fuzz") {
             assert!(d.points.len() + d.dropped_non_finite <= cloud.data.len());
         }
+        // The point budget is checked before the points are allocated.
+        if let Ok(d) = gtd_ros::decode_points_within(&cloud, "fuzz", 64) {
+            assert!(d.points.len() + d.dropped_non_finite <= 64);
+        }
     }
     let _ = gtd_ros::from_cdr_owned::<MarkerArray>(data, "fuzz");
     let _ = gtd_ros::from_cdr_owned::<TfMessage>(data, "fuzz");

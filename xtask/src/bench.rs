@@ -349,12 +349,15 @@ fn ros_bag_throughput() -> Result<Value, String> {
     let mut n = 0;
     bag.for_each_message("/points", gtd_ros::TimeRange::default(), |m| {
         let c = gtd_ros::decode_point_cloud_message(&m)?;
-        let d = p
-            .run(&c.points)
-            .map_err(|e| gtd_cli::CliError::Input(e.to_string()))?;
-        gtd_cli::bag_cmd::write_messages(&mut out, &c.header, m.log_time_ns, &d, false)?;
+        let d = p.run(&c.points)?;
+        let info = gtd_report::RunInfo {
+            input_frame_id: Some(c.header.frame_id.clone()),
+            ..gtd_report::RunInfo::default()
+        };
+        let data = gtd_report::MapData::new(&p, &d, &info, false);
+        gtd_report::ros::write_messages(&mut out, &c.header, m.log_time_ns, &data, false)?;
         n += 1;
-        Ok::<_, gtd_cli::CliError>(gtd_ros::Flow::Continue)
+        Ok::<_, Box<dyn std::error::Error + Send + Sync>>(gtd_ros::Flow::Continue)
     })
     .map_err(|e| e.to_string())?;
     let bytes = out.finish().map_err(|e| e.to_string())?.into_inner().len();

@@ -2,39 +2,34 @@
 //! into an MCAP file (graspability map, target markers and poses, terrain frame TF) and a
 //! `summary.json`; `--maps` writes the usual map files of the last message.
 //!
-//! This module is the adapter between [`gtd_pipeline::Detection`] and the plain data types of
-//! `gtd-ros`; the ROS crate knows nothing of the pipeline.
+//! Each message's [`gtd_pipeline::Detection`] becomes a gtd-report [`MapData`] (the rows the
+//! map files are written from), which [`gtd_report::ros`] turns into the messages; the ROS
+//! crate knows nothing of the pipeline.
+//!
+//! Outputs: `summary.json` and the `--maps` files are one [`gtd_report::OutputSet`] committed
+//! all-or-nothing into `DIR` by [`OutputDir`] (locked before the first message is read). The
+//! MCAP is not held in memory (a long bag's results can exceed it): it streams into a hidden
+//! temporary file beside `OUT.mcap` (`.OUT.mcap.gtd-tmp-PID`, the temporary naming of
+//! gtd-report, so a lock of that folder removes one a killed run left), is synced when the last
+//! message is written, and is renamed into place right after `DIR`'s commit succeeded. A
+//! failed run leaves neither a partial MCAP nor new files in `DIR`.
 
+use std::fs::File;
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
-use glam::{DQuat, DVec3};
-use gtd_pipeline::{Detection, Pipeline};
-use gtd_ros::msg::{type_name, Header};
-use gtd_ros::{
-    Bag, Flow, GraspTarget, GraspabilityPoint, McapWriter, RosDistro, RosError, TimeRange,
-};
+use gtd_pipeline::Pipeline;
+use gtd_report::ros::write_messages;
+use gtd_report::{CommitMode, MapData, OutputDir, OutputSet, RunInfo};
+use gtd_ros::msg::type_name;
+use gtd_ros::{Bag, Flow, McapWriter, RosDistro, RosError, TimeRange};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
 
 use crate::detect::DetectArgs;
-use crate::maps::{self, FrameChoice, MapInputs};
-use crate::output::OutputSet;
 use crate::CliError;
-
-/// Topic of the graspability map in the output MCAP.
-pub const MAP_TOPIC: &str = "/gtd/graspability_map";
-/// Topic of the target markers.
-pub const MARKERS_TOPIC: &str = "/gtd/targets";
-/// Topic of the target poses.
-pub const POSES_TOPIC: &str = "/gtd/target_poses";
-/// Topic of the curvature map (with `--curvature-topic`).
-pub const CURVATURE_TOPIC: &str = "/gtd/curvature_map";
-/// Topic of the terrain frame transform.
-pub const TF_TOPIC: &str = "/tf";
-/// Child frame of the terrain frame transform.
-pub const TERRAIN_FRAME_ID: &str = "gtd_terrain";
 
 /// ROS 2 distribution on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
@@ -67,7 +62,8 @@ pub struct BagArgs {
     /// Write the results as ROS 2 messages into this MCAP file.
     #[arg(long, value_name = "OUT.mcap")]
     pub mcap_out: Option<PathBuf>,
-    /// Also write the usual map files (graspability_map.ply, …) of the last message into DIR.
+    /// Also write the usual map files (graspability_map.ply, …, and with --png / --html the
+    /// pictures) of the last message into DIR.
     #[arg(long)]
     pub maps: bool,
     /// Also publish the curvature map on /gtd/curvature_map.
@@ -119,133 +115,14 @@ fn seconds_to_ns(name: &str, t: Option<f64>, base: u64) -> Result<Option<u64>, C
     }
 }
 
-/// The targets of a detection as plain ROS-side data, in the input frame: the approach is
-/// down the terrain normal, the pose orientation the terrain frame's.
-pub fn grasp_targets(d: &Detection) -> Vec<GraspTarget> {
-    let rotation = DQuat::from_mat3(&d.frame.rotation);
-    let normal = d.frame.rotation * DVec3::Z;
-    d.targets
-        .iter()
-        .map(|t| GraspTarget {
-            rank: u32::try_from(t.rank).unwrap_or(u32::MAX),
-            score: t.score,
-            position: t.best_input,
-            approach: -normal,
-            orientation: rotation,
-        })
-        .collect()
-}
-
-/// The graspability map of a detection as PointCloud2 points, in the input frame (the
-/// voxels and values of `graspability_map.ply`).
-pub fn map_points(d: &Detection) -> Vec<GraspabilityPoint> {
-    d.scores
-        .iter()
-        .zip(&d.ground)
-        .map(|(s, &ground)| GraspabilityPoint {
-            position: d.frame.to_input(d.grid.centre(s.index)),
-            rgb: gtd_render::graspability_colour(s.graspability, ground),
-            graspability: s.graspability as f32,
-            ground,
-        })
-        .collect()
-}
-
-/// The curvature map of a detection as PointCloud2 points (the rows of `curvature_map.ply`).
-pub fn curvature_points(d: &Detection) -> Vec<gtd_ros::CurvaturePoint> {
-    let Some(table) = maps::curvature_table(d, FrameChoice::Input) else {
-        return Vec::new();
-    };
-    let col = |name: &str| {
-        table
-            .columns
-            .iter()
-            .find(|c| c.name == name)
-            .map(|c| c.to_f64_vec())
-            .unwrap_or_default()
-    };
-    let (x, y, z, r, g, b, k1, k2) = (
-        col("x"),
-        col("y"),
-        col("z"),
-        col("red"),
-        col("green"),
-        col("blue"),
-        col("k1"),
-        col("k2"),
-    );
-    (0..x.len().min(k2.len()))
-        .map(|i| gtd_ros::CurvaturePoint {
-            position: DVec3::new(x[i], y[i], z[i]),
-            rgb: [r[i] as u8, g[i] as u8, b[i] as u8],
-            k1: k1[i] as f32,
-            k2: k2[i] as f32,
-        })
-        .collect()
-}
-
-/// Writes the messages of one detection into the MCAP: map, markers, poses, TF (and the
-/// curvature map if `curvature`), all with `header` at log time `log_time`.
-pub fn write_messages<W: std::io::Write + std::io::Seek>(
-    w: &mut McapWriter<W>,
-    header: &Header,
-    log_time: u64,
-    d: &Detection,
-    curvature: bool,
-) -> Result<(), RosError> {
-    w.write(
-        MAP_TOPIC,
-        type_name::POINT_CLOUD2,
-        log_time,
-        &gtd_ros::graspability_cloud(header.clone(), &map_points(d)),
-    )?;
-    let targets = grasp_targets(d);
-    w.write(
-        MARKERS_TOPIC,
-        type_name::MARKER_ARRAY,
-        log_time,
-        &gtd_ros::target_markers(header, &targets, gtd_ros::MarkerStyle::default()),
-    )?;
-    w.write(
-        POSES_TOPIC,
-        type_name::POSE_ARRAY,
-        log_time,
-        &gtd_ros::target_poses(header, &targets),
-    )?;
-    w.write(
-        TF_TOPIC,
-        type_name::TF_MESSAGE,
-        log_time,
-        &gtd_ros::frame_transform(
-            header,
-            TERRAIN_FRAME_ID,
-            d.frame.origin,
-            DQuat::from_mat3(&d.frame.rotation),
-        ),
-    )?;
-    if curvature {
-        w.write(
-            CURVATURE_TOPIC,
-            type_name::POINT_CLOUD2,
-            log_time,
-            &gtd_ros::curvature_cloud(header.clone(), &curvature_points(d)),
-        )?;
-    }
-    Ok(())
-}
-
 fn summary_entry(
     index: u64,
     log_time: u64,
-    header: &Header,
     cloud: &gtd_ros::DecodedCloud,
-    d: &Detection,
-    threshold: f64,
+    data: &MapData,
 ) -> Value {
-    let mut times = serde_json::Map::new();
-    for t in &d.timings {
-        times.insert(t.stage.into(), json!(t.ms));
-    }
+    let header = &cloud.header;
+    let r = &data.report;
     json!({
         "index": index,
         "log_time_ns": log_time,
@@ -254,41 +131,104 @@ fn summary_entry(
         "frame_id": header.frame_id,
         "points": cloud.points.len(),
         "non_finite_dropped": cloud.dropped_non_finite,
-        "pivots": d.scores.len(),
-        "graspable": d.graspable_count(threshold),
-        "targets": d.targets.len(),
-        "times_ms": Value::Object(times),
-        "total_ms": d.total_ms(),
+        "pivots": r.pivots,
+        "graspable": r.graspable,
+        "targets": r.curvature.targets,
+        "warnings": r.warnings,
+        "times_ms": r.times_ms,
+        "total_ms": r.times_ms.get("total_stages").copied().unwrap_or(0.0),
     })
 }
 
-/// The map files of one detection (the lead may re-point this at a report crate).
-fn map_files(
-    pipeline: &Pipeline,
-    d: &Detection,
-    label: &str,
-    frame_id: &str,
-    a: &DetectArgs,
-    reader_dropped: usize,
-    read_ms: f64,
-) -> Result<OutputSet, CliError> {
-    maps::build_outputs(&MapInputs {
-        input_label: label,
-        input_frame_id: Some(frame_id),
-        pipeline,
-        detection: d,
-        frame: a.frame,
-        export_voxels: a.export_voxels,
-        reader_dropped_non_finite: reader_dropped,
-        read_ms,
-    })
+/// The MCAP being written: a hidden temporary file beside the target, removed on drop unless
+/// [`StagedFile::commit`] moved it into place.
+struct StagedFile {
+    temp: PathBuf,
+    target: PathBuf,
+    committed: bool,
+}
+
+impl StagedFile {
+    fn create(target: &Path) -> Result<(StagedFile, File), CliError> {
+        let name = target
+            .file_name()
+            .and_then(|n| n.to_str())
+            .filter(|n| !n.is_empty())
+            .ok_or_else(|| {
+                CliError::Usage(format!("--mcap-out {}: not a file name", target.display()))
+            })?;
+        let temp = target.with_file_name(format!(".{name}.gtd-tmp-{}", std::process::id()));
+        let file = File::create(&temp).map_err(|e| CliError::file(target, e))?;
+        Ok((
+            StagedFile {
+                temp,
+                target: target.to_path_buf(),
+                committed: false,
+            },
+            file,
+        ))
+    }
+
+    fn commit(mut self) -> Result<(), CliError> {
+        std::fs::rename(&self.temp, &self.target)
+            .map_err(|e| CliError::file(&self.target, format!("cannot move into place: {e}")))?;
+        self.committed = true;
+        if let Some(dir) = self.target.parent().filter(|p| !p.as_os_str().is_empty()) {
+            if let Ok(d) = File::open(dir) {
+                let _ = d.sync_all();
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Drop for StagedFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.temp);
+        }
+    }
+}
+
+/// Refuses an `--mcap-out` that is an input or one of the files `DIR` gets.
+fn check_mcap_out(out: &Path, dir: &Path, inputs: &[&Path]) -> Result<(), CliError> {
+    for input in inputs {
+        if gtd_report::output::same_file(out, input) {
+            return Err(CliError::Usage(format!(
+                "--mcap-out {} would overwrite the input {}",
+                out.display(),
+                input.display()
+            )));
+        }
+    }
+    for name in gtd_report::output::KNOWN_OUTPUTS {
+        if gtd_report::output::same_file(out, &dir.join(name)) {
+            return Err(CliError::Usage(format!(
+                "--mcap-out {} is one of the files -o {} gets",
+                out.display(),
+                dir.display()
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Runs `gtd detect` on the bag at `path`.
 pub fn run(a: &DetectArgs, path: &Path) -> Result<(), CliError> {
     let b = &a.bag;
-    let pipeline = crate::detect::build_pipeline(a)?;
+    if a.rig.is_some() || a.depth.is_some() {
+        return Err(CliError::Usage(
+            "give either a BAG or --rig with --depth, not both".into(),
+        ));
+    }
+    if (a.png || a.html || a.export_voxels) && !b.maps {
+        return Err(CliError::Usage(
+            "--png, --html and --export-voxels belong to the map files of a bag's last message: add --maps".into(),
+        ));
+    }
+    let pipeline: Pipeline = crate::detect::build_pipeline(a)?;
     let threshold = pipeline.config().matching.graspability_threshold;
+    let voxel_size = pipeline.config().grid.voxel_size;
     let bag = Bag::open(path)?;
     let topic = bag
         .pick_topic(b.topic.as_deref(), type_name::POINT_CLOUD2)?
@@ -302,19 +242,32 @@ pub fn run(a: &DetectArgs, path: &Path) -> Result<(), CliError> {
         DistroArg::Humble => RosDistro::Humble,
         DistroArg::Jazzy => RosDistro::Jazzy,
     };
-    let mut writer = match &b.mcap_out {
+    // The bag's files and the config / mask files are the inputs no output may overwrite.
+    let mut inputs: Vec<PathBuf> = bag.files().iter().map(|(f, _)| f.clone()).collect();
+    inputs.extend(
+        crate::detect::input_files(a)
+            .into_iter()
+            .filter(|p| p.as_path() != path),
+    );
+    let input_refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    gtd_report::output::check_not_inputs(
+        &a.output,
+        gtd_report::output::KNOWN_OUTPUTS,
+        &input_refs,
+    )?;
+    if let Some(out) = &b.mcap_out {
+        check_mcap_out(out, &a.output, &input_refs)?;
+    }
+    // Refuse a concurrent run into the same folder before doing any work.
+    let out_dir = OutputDir::lock(&a.output)?;
+    let (staged, mut writer) = match &b.mcap_out {
         Some(out) => {
-            for (file, _) in bag.files() {
-                if crate::output::same_file(out, file) {
-                    return Err(CliError::Usage(format!(
-                        "--mcap-out {} would overwrite the input bag file",
-                        out.display()
-                    )));
-                }
-            }
-            Some(McapWriter::create(out, distro)?)
+            let (staged, file) = StagedFile::create(out)?;
+            let label = out.display().to_string();
+            let writer = McapWriter::new(BufWriter::new(file), distro, &label)?;
+            (Some(staged), Some(writer))
         }
-        None => None,
+        None => (None, None),
     };
     let bar = if a.quiet {
         ProgressBar::hidden()
@@ -329,8 +282,10 @@ pub fn run(a: &DetectArgs, path: &Path) -> Result<(), CliError> {
         bar
     };
 
+    let label = format!("{} {}", path.display(), topic.name);
+    let max_points = u64::try_from(a.max_points).unwrap_or(u64::MAX);
     let mut entries = Vec::new();
-    let mut last: Option<(Detection, gtd_ros::DecodedCloud, f64)> = None;
+    let mut last: Option<MapData> = None;
     let mut selected = 0u64;
     let mut read_start = Instant::now();
     bag.for_each_message(&topic.name, range, |m| {
@@ -341,38 +296,63 @@ pub fn run(a: &DetectArgs, path: &Path) -> Result<(), CliError> {
             read_start = Instant::now();
             return Ok(Flow::Continue);
         }
-        let cloud = gtd_ros::decode_point_cloud_message(&m)?;
-        let read_ms = read_start.elapsed().as_secs_f64() * 1e3;
         let what = gtd_ros::message_name(m.topic, m.index);
+        let cloud =
+            gtd_ros::decode_point_cloud_message_within(&m, max_points).map_err(|e| match e {
+                RosError::OverBudget { .. } => CliError::Input(format!(
+                    "{}: {e} (--max-points; raise it if the machine has the memory)",
+                    path.display()
+                )),
+                e => ros_err(e),
+            })?;
+        gtd_report::check_f32_precision(&cloud.points, cloud.f32_coordinates, voxel_size)
+            .map_err(|e| CliError::Input(format!("{}: {what}: {e}", path.display())))?;
+        let read_ms = read_start.elapsed().as_secs_f64() * 1e3;
         let d = pipeline
             .run(&cloud.points)
             .map_err(|e| CliError::Input(format!("{}: {what}: {e}", path.display())))?;
-        if let Some(w) = writer.as_mut() {
-            write_messages(w, &cloud.header, m.log_time_ns, &d, b.curvature_topic)?;
+        let mut warnings = Vec::new();
+        if let Some(w) = crate::detect::frame_warning(&d) {
+            if !a.quiet {
+                bar.suspend(|| eprintln!("warning: {what}: {w}"));
+            }
+            warnings.push(w);
         }
-        entries.push(summary_entry(
-            m.index,
-            m.log_time_ns,
-            &cloud.header,
-            &cloud,
-            &d,
-            threshold,
-        ));
-        last = Some((d, cloud, read_ms));
+        let info = RunInfo {
+            input_label: format!("{label} message {}", m.index),
+            input_frame_id: Some(cloud.header.frame_id.clone()),
+            reader_dropped_non_finite: cloud.dropped_non_finite,
+            read_ms,
+            frame: a.frame,
+            warnings,
+        };
+        let data = MapData::new(&pipeline, &d, &info, b.maps && a.export_voxels);
+        if let Some(w) = writer.as_mut() {
+            write_messages(w, &cloud.header, m.log_time_ns, &data, b.curvature_topic)?;
+        }
+        entries.push(summary_entry(m.index, m.log_time_ns, &cloud, &data));
+        last = Some(data);
         read_start = Instant::now();
         Ok::<_, CliError>(Flow::Continue)
     })?;
     bar.finish_and_clear();
-    if entries.is_empty() {
+    let Some(last) = last else {
         return Err(CliError::Input(format!(
             "{}: no message of {} in the selected range",
             path.display(),
             topic.name
         )));
-    }
+    };
     if let Some(w) = writer {
-        w.finish()?;
+        let file = w
+            .finish()?
+            .into_inner()
+            .map_err(|e| CliError::Input(format!("{}: {}", label, e.error())))?;
+        if let Some(s) = &staged {
+            file.sync_all().map_err(|e| CliError::file(&s.target, e))?;
+        }
     }
+    let messages = entries.len();
     let summary = json!({
         "tool": "gtd",
         "version": env!("CARGO_PKG_VERSION"),
@@ -380,43 +360,37 @@ pub fn run(a: &DetectArgs, path: &Path) -> Result<(), CliError> {
         "topic": topic.name,
         "every": b.every,
         "threshold": threshold,
+        "mcap_out": b.mcap_out.as_ref().map(|p| p.display().to_string()),
         "messages": entries,
     });
-    let mut out = OutputSet::default();
-    let label = format!("{} {}", path.display(), topic.name);
-    if let (true, Some((d, cloud, read_ms))) = (b.maps, &last) {
-        out = map_files(
-            &pipeline,
-            d,
-            &label,
-            &cloud.header.frame_id,
-            a,
-            cloud.dropped_non_finite,
-            *read_ms,
-        )?;
+    let mut set = OutputSet::default();
+    if b.maps {
+        set = last.outputs()?;
+        set.extend(gtd_report::pictures::pictures(
+            &last,
+            a.png.then_some(a.png_size),
+            a.html,
+        )?);
     }
     let mut text = serde_json::to_string_pretty(&summary).unwrap_or_default();
     text.push('\n');
-    out.add("summary.json", text.into_bytes());
-    let inputs: Vec<&Path> = bag.files().iter().map(|(f, _)| f.as_path()).collect();
-    out.check_not_inputs(&a.output, &inputs)?;
-    let written = out.commit(&a.output)?;
+    set.add("summary.json", text.into_bytes());
+    let written = out_dir.commit(&set, CommitMode::Replace, &input_refs)?;
+    if let Some(s) = staged {
+        s.commit()?;
+    }
     if !a.quiet {
         println!(
-            "{}: {} of {} messages of {} detected",
+            "{}: {messages} of {} messages of {} detected",
             path.display(),
-            summary["messages"].as_array().map_or(0, Vec::len),
             topic.message_count,
             topic.name
         );
-        if let Some((d, _, _)) = &last {
-            println!(
-                "last message: {} pivots, {} graspable (G_P >= {threshold}), {} targets",
-                d.scores.len(),
-                d.graspable_count(threshold),
-                d.targets.len()
-            );
-        }
+        let r = &last.report;
+        println!(
+            "last message: {} pivots, {} graspable (G_P >= {threshold}), {} targets",
+            r.pivots, r.graspable, r.curvature.targets
+        );
         if let Some(out) = &b.mcap_out {
             println!("wrote {}", out.display());
         }

@@ -1,13 +1,17 @@
-//! `gtd detect`: read a cloud (or a rig's depth images), run the pipeline, write the maps.
+//! `gtd detect`: read a cloud (or a rig's depth images), run the pipeline, write the maps. A
+//! ROS 2 bag input goes to [`crate::bag_cmd`].
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use clap::{Args, ValueEnum};
+use clap::Args;
 use glam::DVec3;
-use gtd_pipeline::{Config, Criterion, Detection, MaskModelName, OrientationModeName, Pipeline};
+use gtd_pipeline::{
+    CloudKindName, Config, Criterion, Detection, MaskModelName, Method, OrientationModeName,
+    Pipeline,
+};
+use gtd_report::{CommitMode, MapData, MapFrame, OutputDir, RunInfo};
 
-use crate::maps::{self, FrameChoice, MapInputs};
 use crate::{parse_vec3, CliError, OnOff};
 
 /// Arguments of `gtd detect`.
@@ -15,7 +19,9 @@ use crate::{parse_vec3, CliError, OnOff};
 #[command(
     after_help = "Outputs (in DIR, default ./gtd-out): graspability_map.ply, graspable_points.csv, \
 report.json, curvature_map.ply, targets.csv, targets.json; with --export-voxels voxels.csv and voxels.json; \
-with --png the rendered images; with --html view.html.\n\nExample:\n  gtd detect ../shared/data/artificial_rocks.pcd --preset scenario4-prescan -o out/"
+with --png the rendered images; with --html view.html.\n\nMethods: `gtd` (default) fixes the thesis's method-level defects (frame never upside down, \
+ground from a local ground surface, bounded interpolation); `thesis` is the thesis's algorithm bit for bit. \
+See docs/METHOD.md, section Method gtd.\n\nExample:\n  gtd detect ../shared/data/artificial_rocks.pcd --preset scenario4-prescan -o out/"
 )]
 pub struct DetectArgs {
     /// Input point cloud (.pcd, .ply, .las or .laz) or ROS 2 bag (a folder with metadata.yaml,
@@ -42,7 +48,7 @@ pub struct DetectArgs {
     pub mask_csv: Option<PathBuf>,
     /// Mask model.
     #[arg(long, value_enum)]
-    pub model: Option<ModelArg>,
+    pub model: Option<MaskModelName>,
     /// Voxel size in metres.
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub voxel_size: Option<f64>,
@@ -50,26 +56,42 @@ pub struct DetectArgs {
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub tsv: Option<i64>,
     /// Void layers above the pivot (H_add).
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
-    pub h_add: Option<i64>,
+    #[arg(long, value_name = "N")]
+    pub h_add: Option<usize>,
     /// Interpolate occluded areas (Delaunay).
     #[arg(long, value_enum, value_name = "on|off")]
     pub interpolate: Option<OnOff>,
-    /// Terrain-frame z [m] below which voxels are ground.
+    /// Terrain-frame z \[m\] below which voxels are ground.
     #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub ground_threshold: Option<f64>,
     /// G_P at or above which a voxel counts as graspable.
     #[arg(long, value_name = "G", allow_negative_numbers = true)]
     pub threshold: Option<f64>,
+    /// Method: `gtd` (default: robust, motion-invariant frame, ground surface, bounded
+    /// interpolation) or `thesis` (the thesis's algorithm bit for bit). See docs/METHOD.md.
+    #[arg(long, value_enum)]
+    pub method: Option<Method>,
     /// "Up" direction in the input frame, used to orient the terrain frame (forces the up rule).
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub up: Option<[f64; 3]>,
+    /// Sensor position in the input frame (forces the viewpoint rule, Eq. 2-16: z_T toward it).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub viewpoint: Option<[f64; 3]>,
+    /// Method gtd: what the cloud is — a world-frame map (z_T by the up hint, never upside
+    /// down) or a sensor-frame cloud (origin = sensor); `auto` decides from the cloud and
+    /// reports why in report.json.
+    #[arg(long, value_enum, value_name = "KIND")]
+    pub cloud_kind: Option<CloudKindName>,
+    /// Method gtd: voxels at most this far above the local ground surface are ground, in metres
+    /// (default: a third of the gripper's closing height, 0.03 m for SCAR-E).
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    pub ground_clearance: Option<f64>,
     /// Frame of the coordinates written to the maps.
     #[arg(long, value_enum, default_value = "input")]
-    pub frame: FrameChoice,
+    pub frame: MapFrame,
     /// Which points feed the targets.
     #[arg(long, value_enum)]
-    pub criterion: Option<CriterionArg>,
+    pub criterion: Option<Criterion>,
     /// Output directory.
     #[arg(
         short = 'o',
@@ -90,6 +112,11 @@ pub struct DetectArgs {
     /// Long side of the PNG images in pixels.
     #[arg(long, value_name = "PX", default_value_t = gtd_render::DEFAULT_LONG_SIDE_PX)]
     pub png_size: u32,
+    /// Most points (or depth pixels of a rig) accepted, checked from the file header before
+    /// anything is decoded. The default, 44,739,242, is what fits in the 1 GiB the default cell
+    /// budget allows (24 bytes a point).
+    #[arg(long, value_name = "N", default_value_t = gtd_io::DEFAULT_MAX_POINTS)]
+    pub max_points: usize,
     /// No progress or summary on stderr/stdout.
     #[arg(short, long)]
     pub quiet: bool,
@@ -98,35 +125,14 @@ pub struct DetectArgs {
     pub bag: crate::bag_cmd::BagArgs,
 }
 
-/// Mask model on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ModelArg {
-    /// SPEC `thesis` model.
-    Thesis,
-    /// Cylindrical model (Sec. 5.1.1).
-    Cylindrical,
-}
-
-/// Target criterion on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum CriterionArg {
-    /// Graspable pivots near a convex peak.
-    Combined,
-    /// Graspable pivots alone.
-    Graspability,
-}
-
-/// Builds the effective config: preset or config file, then command-line overrides.
+/// Builds the effective config: the preset (`--preset`, or the config file's `preset` key),
+/// then the config file's keys, then the command-line options.
 pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
     let mut c = match (&a.config, &a.preset) {
-        (Some(path), _) => {
-            let text = std::fs::read_to_string(path).map_err(|e| CliError::file(path, e))?;
-            let mut c = Config::from_toml(&text).map_err(|e| CliError::file(path, e))?;
-            if let Some(p) = &a.preset {
-                // A preset given with a config names where the config came from; the file wins.
-                c.preset = p.clone();
-            }
-            c
+        (Some(path), preset) => {
+            let text = gtd_io::read_regular_text(path).map_err(CliError::io)?;
+            Config::from_toml_with_preset(&text, preset.as_deref())
+                .map_err(|e| CliError::file(path, e))?
         }
         (None, Some(p)) => {
             gtd_pipeline::preset(p).map_err(|e| CliError::Usage(format!("--preset: {e}")))?
@@ -138,10 +144,7 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
         c.gripper.params = None;
     }
     if let Some(m) = a.model {
-        c.gripper.model = match m {
-            ModelArg::Thesis => MaskModelName::Thesis,
-            ModelArg::Cylindrical => MaskModelName::Cylindrical,
-        };
+        c.gripper.model = m;
     }
     if let Some(v) = a.voxel_size {
         c.grid.voxel_size = v;
@@ -150,7 +153,7 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
         c.matching.tsv = v;
     }
     if let Some(v) = a.h_add {
-        c.matching.h_add = v;
+        c.gripper.h_add = v;
     }
     if let Some(v) = a.interpolate {
         c.preprocess.interpolate = v == OnOff::On;
@@ -161,33 +164,74 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
     if let Some(v) = a.threshold {
         c.matching.graspability_threshold = v;
     }
+    if let Some(m) = a.method {
+        c.method = m;
+    }
     if let Some(up) = a.up {
         c.orientation.up = up;
         c.orientation.mode = OrientationModeName::Up;
     }
+    if let Some(v) = a.viewpoint {
+        c.orientation.viewpoint = v;
+        c.orientation.mode = OrientationModeName::Viewpoint;
+    }
+    if let Some(k) = a.cloud_kind {
+        c.orientation.kind = k;
+    }
+    if let Some(v) = a.ground_clearance {
+        c.ground.clearance = Some(v);
+    }
     if let Some(cr) = a.criterion {
-        c.curvature.criterion = match cr {
-            CriterionArg::Combined => Criterion::Combined,
-            CriterionArg::Graspability => Criterion::Graspability,
-        };
+        c.curvature.criterion = cr;
     }
     c.validate().map_err(|e| CliError::Usage(e.to_string()))?;
     Ok(c)
 }
 
-/// The pipeline of the effective config, with the `--mask-csv` mask if given.
+/// The pipeline of the effective config, with the `--mask-csv` mask if given; checks
+/// `--png-size` when `--png` is on.
 pub fn build_pipeline(a: &DetectArgs) -> Result<Pipeline, CliError> {
     let config = effective_config(a)?;
+    if a.png {
+        gtd_report::pictures::check_png_size(a.png_size)
+            .map_err(|e| CliError::Usage(format!("--png-size: {e}")))?;
+    }
     Ok(match &a.mask_csv {
         Some(path) => {
-            let text = std::fs::read_to_string(path).map_err(|e| CliError::file(path, e))?;
-            let h_add = usize::try_from(config.matching.h_add).unwrap_or(0);
-            let mask = gtd_mask::GripperMask::from_voxel_csv(&text, h_add)
+            let text = gtd_io::read_regular_text(path).map_err(CliError::io)?;
+            let mask = gtd_mask::GripperMask::from_voxel_csv(&text, config.gripper.h_add)
                 .map_err(|e| CliError::file(path, e))?;
             Pipeline::with_mask(config, mask)?
         }
         None => Pipeline::new(config)?,
     })
+}
+
+/// The warning about a terrain frame on weak evidence, if the detection has one.
+pub fn frame_warning(d: &Detection) -> Option<String> {
+    let diag = &d.frame_diagnostics;
+    diag.weak_evidence.then(|| {
+        format!(
+            "the terrain frame rests on weak evidence (cloud kind `{}`: {}; tilt {:.1}° from the input z); \
+             if the map looks upside down, pass --cloud-kind world|sensor, --up or --viewpoint",
+            diag.kind.map_or("?", |k| k.name()),
+            diag.kind_reason,
+            diag.tilt_from_input_z_rad.to_degrees()
+        )
+    })
+}
+
+/// The input files of a run (no output may overwrite one).
+pub(crate) fn input_files(a: &DetectArgs) -> Vec<PathBuf> {
+    let mut inputs: Vec<PathBuf> = [&a.cloud, &a.rig, &a.config, &a.mask_csv]
+        .into_iter()
+        .flatten()
+        .cloned()
+        .collect();
+    if let Some(dir) = &a.depth {
+        inputs.push(dir.clone());
+    }
+    inputs
 }
 
 /// Runs `gtd detect`.
@@ -197,14 +241,29 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
     }
     a.bag.check_unused()?;
     let pipeline = build_pipeline(a)?;
+    // Refuse a concurrent run into the same folder before doing any work.
+    let mut inputs = input_files(a);
+    let input_refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    gtd_report::output::check_not_inputs(
+        &a.output,
+        gtd_report::output::KNOWN_OUTPUTS,
+        &input_refs,
+    )?;
+    let out = OutputDir::lock(&a.output)?;
+    let limits = gtd_io::ReadLimits {
+        max_points: a.max_points,
+    };
     let progress = crate::progress::Progress::new(a.quiet, "detecting");
 
     let read_start = Instant::now();
-    let (input_label, inputs, detection) = match (&a.cloud, &a.rig, &a.depth) {
+    let voxel_size = pipeline.config().grid.voxel_size;
+    let (input_label, detection, reader_dropped, read_ms) = match (&a.cloud, &a.rig, &a.depth) {
         (Some(path), None, None) => {
             progress.set("reading cloud");
-            let cloud =
-                gtd_io::read_cloud_file(path).map_err(|e| CliError::Input(e.to_string()))?;
+            let cloud = gtd_io::read_cloud_file_with(path, &limits)
+                .map_err(|e| CliError::Input(e.to_string()))?;
+            gtd_report::check_f32_precision(&cloud.points, cloud.f32_coordinates, voxel_size)
+                .map_err(|e| CliError::file(path, e))?;
             let read_ms = read_start.elapsed().as_secs_f64() * 1e3;
             progress.set("running pipeline");
             let det = pipeline
@@ -212,24 +271,25 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
                 .map_err(|e| CliError::file(path, e))?;
             (
                 path.display().to_string(),
-                vec![path.clone()],
-                (det, cloud.dropped_non_finite, read_ms),
+                det,
+                cloud.dropped_non_finite,
+                read_ms,
             )
         }
         (None, Some(rig_path), Some(depth_dir)) => {
             progress.set("reading depth images");
-            let (rig, images, files) = crate::depth_input::load(rig_path, depth_dir)?;
+            let (rig, images, files) = crate::depth_input::load(rig_path, depth_dir, &limits)?;
             let read_ms = read_start.elapsed().as_secs_f64() * 1e3;
             progress.set("running pipeline");
             let det = pipeline
                 .run_depth(&rig, &images)
                 .map_err(|e| CliError::file(rig_path, e))?;
-            let mut inputs = vec![rig_path.clone()];
             inputs.extend(files);
             (
                 format!("{} + {}", rig_path.display(), depth_dir.display()),
-                inputs,
-                (det, 0, read_ms),
+                det,
+                0,
+                read_ms,
             )
         }
         _ => {
@@ -238,42 +298,46 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
             ))
         }
     };
-    let (detection, reader_dropped, read_ms) = detection;
+    let mut warnings = Vec::new();
+    if let Some(warning) = frame_warning(&detection) {
+        if !a.quiet {
+            eprintln!("warning: {warning}");
+        }
+        warnings.push(warning);
+    }
     progress.set("writing maps");
-    let map_inputs = MapInputs {
-        input_label: &input_label,
+    let info = RunInfo {
+        input_label,
         input_frame_id: None,
-        pipeline: &pipeline,
-        detection: &detection,
-        frame: a.frame,
-        export_voxels: a.export_voxels,
         reader_dropped_non_finite: reader_dropped,
         read_ms,
+        frame: a.frame,
+        warnings,
     };
-    let outputs = maps::build_outputs(&map_inputs)?;
-    let input_refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-    outputs.check_not_inputs(&a.output, &input_refs)?;
-    let mut written = outputs.commit(&a.output)?;
-    written.extend(crate::render_cmd::pictures(
-        &a.output,
+    let data = MapData::new(&pipeline, &detection, &info, a.export_voxels);
+    let mut set = data.outputs()?;
+    set.extend(gtd_report::pictures::pictures(
+        &data,
         a.png.then_some(a.png_size),
         a.html,
     )?);
+    let input_refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    let written = out.commit(&set, CommitMode::Replace, &input_refs)?;
     progress.finish();
     if !a.quiet {
-        print_summary(&detection, &pipeline, &written);
+        print_summary(&detection, &pipeline, reader_dropped, &written);
     }
     Ok(())
 }
 
-fn print_summary(d: &Detection, p: &Pipeline, written: &[PathBuf]) {
+fn print_summary(d: &Detection, p: &Pipeline, reader_dropped: usize, written: &[PathBuf]) {
     let threshold = p.config().matching.graspability_threshold;
     let graspable = d.graspable_count(threshold);
     let [nx, ny, nz] = d.grid.dims();
     println!(
         "{} points ({} non-finite dropped) -> {} after downsampling; grid {}x{}x{} at {} m; {} pivots, {} graspable (G_P >= {}), {} targets; {:.1} ms",
-        d.input_points,
-        d.dropped_non_finite,
+        d.input_points + reader_dropped,
+        d.dropped_non_finite + reader_dropped,
         d.downsampled_points,
         nx,
         ny,

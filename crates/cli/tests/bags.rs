@@ -11,7 +11,7 @@ use gtd_ros::{Bag, Flow, RosError, TimeRange};
 use serde_json::Value;
 
 /// Options that give the tiny fixture cloud graspable voxels and targets.
-const OPTS: [&str; 4] = ["--gripper", "hubrobo", "--threshold", "0.3"];
+const OPTS: [&str; 4] = ["--gripper", "scar-e", "--threshold", "0.3"];
 
 fn run(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_gtd"))
@@ -84,11 +84,27 @@ fn bag_round_trip_matches_the_file_based_run() {
     ]);
     let map = gtd_io::read_cloud_file(&file_out.join("graspability_map.ply")).unwrap();
     let expected = sorted_bits(map.extra("graspability").unwrap().iter().map(|&g| g as f32));
-    let targets = json(&file_out.join("targets.json"))["targets"]
-        .as_array()
-        .unwrap()
-        .len();
+    let expected_ground = sorted_bits(map.extra("ground").unwrap().iter().map(|&g| g as f32));
+    let expected_interp = sorted_bits(map.extra("interp").unwrap().iter().map(|&g| g as f32));
+    let targets_json = json(&file_out.join("targets.json"));
+    let target_list = targets_json["targets"].as_array().unwrap().clone();
+    let targets = target_list.len();
     assert!(targets > 0 && !expected.is_empty());
+    let xyz = |v: &Value| {
+        glam::DVec3::new(
+            v["x"].as_f64().unwrap(),
+            v["y"].as_f64().unwrap(),
+            v["z"].as_f64().unwrap(),
+        )
+    };
+    // Method gtd (the default) gives every target a pose.
+    let poses: Vec<(glam::DVec3, glam::DVec3)> = target_list
+        .iter()
+        .map(|t| {
+            let p = &t["pose"]["input"];
+            (xyz(&p["position"]), xyz(&p["approach"]))
+        })
+        .collect();
 
     for bag in ["bag_mcap", "bag_sqlite"] {
         let out = dir.join(bag);
@@ -112,12 +128,13 @@ fn bag_round_trip_matches_the_file_based_run() {
             json(&out.join("report.json"))["input_frame_id"],
             "lidar_link"
         );
+        assert_eq!(json(&out.join("targets.json")), targets_json, "{bag}");
         let summary = json(&out.join("summary.json"));
         let messages = summary["messages"].as_array().unwrap();
         assert_eq!(messages.len(), 3, "{bag}");
         for (k, m) in messages.iter().enumerate() {
             assert_eq!(m["index"], k as u64);
-            assert_eq!(m["points"], 256);
+            assert_eq!(m["points"], 1600);
             assert_eq!(m["targets"], targets as u64);
             assert_eq!(m["frame_id"], "lidar_link");
         }
@@ -130,6 +147,18 @@ fn bag_round_trip_matches_the_file_based_run() {
             let g = gtd_ros::float32_field(&cloud, "graspability", "map").unwrap();
             assert_eq!(g.len(), expected.len());
             assert_eq!(sorted_bits(g), expected, "{bag} message {k}");
+            // ground and interp are UINT8 fields: read them through their offsets.
+            let byte_field = |name: &str| -> Vec<f32> {
+                let f = cloud.fields.iter().find(|f| f.name == name).unwrap();
+                assert_eq!(f.datatype, gtd_ros::msg::PointField::UINT8);
+                cloud
+                    .data
+                    .chunks_exact(cloud.point_step as usize)
+                    .map(|p| f32::from(p[f.offset as usize]))
+                    .collect()
+            };
+            assert_eq!(sorted_bits(byte_field("ground")), expected_ground);
+            assert_eq!(sorted_bits(byte_field("interp")), expected_interp);
             assert_eq!(cloud.header.frame_id, "lidar_link");
             assert_eq!(
                 cloud.header.stamp,
@@ -143,10 +172,32 @@ fn bag_round_trip_matches_the_file_based_run() {
             let m: MarkerArray = gtd_ros::from_cdr_owned(&bytes, "markers").unwrap();
             assert_eq!(m.markers.len(), 1 + 3 * targets);
             assert!(m.markers.iter().all(|m| m.header.frame_id == "lidar_link"));
+            // Per target: sphere, arrow, text; the arrow ends at the pose position and points
+            // along -approach (the gripper closes against the pose's outward approach).
+            for (t, (position, approach)) in poses.iter().enumerate() {
+                let arrow = &m.markers[2 + 3 * t];
+                assert_eq!(arrow.kind, gtd_ros::msg::Marker::ARROW);
+                let p = |q: &gtd_ros::msg::Point| glam::DVec3::new(q.x, q.y, q.z);
+                let (start, end) = (p(&arrow.points[0]), p(&arrow.points[1]));
+                assert!((end - *position).length() < 1e-12, "{bag} target {t}");
+                let dir = (end - start).normalize();
+                assert!(
+                    (dir + *approach).length() < 1e-9,
+                    "{bag} target {t}: {dir} vs {approach}"
+                );
+            }
         }
         for bytes in payloads(&mcap, "/gtd/target_poses") {
             let p: PoseArray = gtd_ros::from_cdr_owned(&bytes, "poses").unwrap();
             assert_eq!(p.poses.len(), targets);
+            for (pose, (position, approach)) in p.poses.iter().zip(&poses) {
+                let q = pose.orientation;
+                let q = glam::DQuat::from_xyzw(q.x, q.y, q.z, q.w);
+                let pos = glam::DVec3::new(pose.position.x, pose.position.y, pose.position.z);
+                assert!((pos - *position).length() < 1e-12);
+                // The pose's z axis is the approach direction.
+                assert!((q * glam::DVec3::Z - *approach).length() < 1e-9);
+            }
         }
         let tfs = payloads(&mcap, "/tf");
         assert_eq!(tfs.len(), 3);
@@ -283,5 +334,78 @@ fn las_and_laz_give_the_map_of_the_pcd() {
             "{name}"
         );
     }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_failed_bag_run_leaves_no_mcap_and_no_outputs() {
+    let dir = temp("failed");
+    let bag = fixture("ros/tests/fixtures/bag_sqlite");
+    let mcap = dir.join("out.mcap");
+    let out = dir.join("o");
+    // The point budget fails the first message, after the MCAP was staged.
+    let o = run(&[
+        "detect",
+        &bag,
+        "--max-points",
+        "1000",
+        "--mcap-out",
+        s(&mcap),
+        "-o",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("/points message 0") && e.contains("1600 points") && e.contains("--max-points"),
+        "{e}"
+    );
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+
+    // A good run commits both; --mcap-out may not name an output of -o or an input.
+    ok(&[
+        "detect",
+        &bag,
+        "--mcap-out",
+        s(&mcap),
+        "--maps",
+        "--html",
+        "-o",
+        s(&out),
+    ]);
+    assert!(
+        mcap.is_file() && out.join("summary.json").is_file() && out.join("view.html").is_file()
+    );
+    let o = run(&[
+        "detect",
+        &bag,
+        "--mcap-out",
+        s(&out.join("report.json")),
+        "-o",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = run(&[
+        "detect",
+        &bag,
+        "--mcap-out",
+        &fixture("ros/tests/fixtures/bag_sqlite/bag_sqlite.db3"),
+        "-o",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("would overwrite the input"));
+    // A file-based run into the same folder replaces the bag run's set, summary.json included.
+    ok(&[
+        "detect",
+        &fixture("ros/tests/fixtures/cloud.pcd"),
+        "-o",
+        s(&out),
+    ]);
+    assert!(!out.join("summary.json").exists() && !out.join("view.html").exists());
     std::fs::remove_dir_all(&dir).ok();
 }

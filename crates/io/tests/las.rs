@@ -11,7 +11,7 @@ fn fixture(rel: &str) -> PathBuf {
 #[test]
 fn laspy_files_give_the_pcd_points() {
     let pcd = gtd_io::read_cloud_file(&fixture("../ros/tests/fixtures/cloud.pcd")).unwrap();
-    assert_eq!(pcd.points.len(), 256);
+    assert_eq!(pcd.points.len(), 1600);
     for name in ["cloud_v12.las", "cloud_v14.las", "cloud.laz"] {
         let path = fixture(&format!("tests/fixtures/las/{name}"));
         let cloud = gtd_io::read_cloud_file(&path).unwrap();
@@ -32,4 +32,55 @@ fn laspy_files_give_the_pcd_points() {
         assert_eq!(err.path(), Some(cut.as_path()), "{name}: {err}");
         std::fs::remove_file(&cut).ok();
     }
+}
+
+#[test]
+fn laspy_files_honour_the_point_budget() {
+    for name in ["cloud_v12.las", "cloud_v14.las", "cloud.laz"] {
+        let path = fixture(&format!("tests/fixtures/las/{name}"));
+        let fits = gtd_io::ReadLimits { max_points: 1600 };
+        assert_eq!(
+            gtd_io::read_cloud_file_with(&path, &fits).unwrap().len(),
+            1600
+        );
+        let small = gtd_io::ReadLimits { max_points: 1599 };
+        let err = gtd_io::read_cloud_file_with(&path, &small).unwrap_err();
+        assert!(
+            matches!(
+                err.root(),
+                gtd_io::IoError::OverBudget {
+                    declared: 1600,
+                    limit: 1599,
+                    ..
+                }
+            ),
+            "{name}: {err}"
+        );
+        assert_eq!(err.path(), Some(path.as_path()), "{name}");
+        // By content, the same check.
+        let bytes = std::fs::read(&path).unwrap();
+        assert!(gtd_io::read_cloud_with(&bytes, &small).is_err(), "{name}");
+    }
+}
+
+#[test]
+fn non_regular_las_paths_are_refused_before_opening() {
+    let dir = std::env::temp_dir().join(format!("gtd-io-las-nonregular-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("folder.laz")).unwrap();
+    let err = gtd_io::read_cloud_file(&dir.join("folder.laz")).unwrap_err();
+    assert!(
+        matches!(err.root(), gtd_io::IoError::NotRegularFile { .. }),
+        "{err}"
+    );
+    #[cfg(unix)]
+    {
+        let zero = dir.join("zero.las");
+        std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
+        let err = gtd_io::read_cloud_file(&zero).unwrap_err();
+        assert!(
+            matches!(err.root(), gtd_io::IoError::NotRegularFile { .. }),
+            "{err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -2,7 +2,7 @@
 //! fits the gripper mask — thesis Sec. 2.5.6 and Sec. 3.2.5, Eq. 3-17 (Graspability
 //! `G = GSV / SSV`), Eq. 3-18 (penalty below the Threshold of Solid Voxels) and Listing A.6.
 //!
-//! # Definitions (SPEC stage 7)
+//! # Definitions (docs/METHOD.md stage 7)
 //! * **Pivots**: every solid voxel `p` whose x and y are at least `half` from the grid's x-y
 //!   border, i.e. `half ≤ p.x < nx − half` and likewise in y (Voxel_Clip).
 //! * **Subset** of `p`: x ∈ `[p.x − half, p.x + half]`, y likewise, and the layers from
@@ -58,7 +58,7 @@ use gtd_voxel::VoxelGrid;
 /// Default Threshold of Solid Voxels (thesis Sec. 3.2.5, Tab. 2-1).
 pub const DEFAULT_TSV: u32 = 120;
 
-/// `G` at or above which the TSV penalty applies (SPEC stage 7).
+/// `G` at or above which the TSV penalty applies (docs/METHOD.md stage 7).
 pub const PENALTY_MIN_G: f64 = 0.6;
 
 /// Matching parameters.
@@ -91,7 +91,7 @@ pub struct PivotScore {
 }
 
 /// Errors of matching; each names the argument at fault.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MatchError {
     /// A pivot passed to [`match_pivots`] is not inside the clipped region of the grid.
     #[error(
@@ -108,6 +108,18 @@ pub enum MatchError {
         /// Half side of the mask.
         half: usize,
     },
+    /// The mask was made for another voxel size than the grid's: its cells would stand for
+    /// other lengths than the grid's, and every score would be wrong.
+    #[error(
+        "the mask was made for {mask_voxel_size} m voxels, the grid has {grid_voxel_size} m \
+         voxels (build the mask at the grid's voxel size)"
+    )]
+    VoxelSizeMismatch {
+        /// The mask's voxel size \[m\].
+        mask_voxel_size: f64,
+        /// The grid's voxel size \[m\].
+        grid_voxel_size: f64,
+    },
     /// The mask has more cells than a `u32` SSV can count.
     #[error("mask of side {side} and {layers} layers (height + h_add) has more cells than u32")]
     MaskTooLarge {
@@ -118,7 +130,7 @@ pub enum MatchError {
     },
 }
 
-/// The penalised Graspability `G_P` of Eq. 3-18 as SPEC stage 7 fixes it.
+/// The penalised Graspability `G_P` of Eq. 3-18 as docs/METHOD.md stage 7 fixes it.
 ///
 /// ```rust
 /// use gtd_matcher::penalized_graspability;
@@ -157,7 +169,7 @@ pub fn score_from_counts(
     }
 }
 
-/// The pivots of SPEC stage 7 in increasing linear index: solid voxels with
+/// The pivots of docs/METHOD.md stage 7 in increasing linear index: solid voxels with
 /// `half ≤ i < nx − half` and `half ≤ j < ny − half`.
 ///
 /// ```rust
@@ -185,8 +197,23 @@ pub fn match_grid(
     mask: &GripperMask,
     params: &MatchParams,
 ) -> Result<Vec<PivotScore>, MatchError> {
+    check_voxel_size(grid, mask)?;
     let pivots = pivots(grid, mask.half());
     engine::score_pivots(grid, mask, params, &pivots)
+}
+
+/// Refuses a mask recorded for another voxel size (relative tolerance 10⁻⁹).
+fn check_voxel_size(grid: &VoxelGrid, mask: &GripperMask) -> Result<(), MatchError> {
+    if let Some(m) = mask.voxel_size() {
+        let g = grid.voxel_size();
+        if (m - g).abs() > 1e-9 * m.abs().max(g.abs()) {
+            return Err(MatchError::VoxelSizeMismatch {
+                mask_voxel_size: m,
+                grid_voxel_size: g,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Scores the given voxels as pivots, in the given order. The voxels need not be solid, but each
@@ -216,6 +243,7 @@ pub fn match_pivots(
     pivots: &[[usize; 3]],
 ) -> Result<Vec<PivotScore>, MatchError> {
     let [nx, ny, nz] = grid.dims();
+    check_voxel_size(grid, mask)?;
     let half = mask.half();
     for (position, &index) in pivots.iter().enumerate() {
         let [i, j, k] = index;

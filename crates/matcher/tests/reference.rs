@@ -9,25 +9,10 @@ use proptest::prelude::*;
 
 mod common;
 use common::{assert_same, reference};
-
-/// Deterministic pseudo-random stream (SplitMix64), so big random inputs cost one seed.
-struct SplitMix(u64);
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// `true` with probability `p`.
-    fn chance(&mut self, p: f64) -> bool {
-        ((self.next() >> 11) as f64 / (1u64 << 53) as f64) < p
-    }
-}
+use gtd_test_support::SplitMix64 as SplitMix;
 
 fn random_grid(dims: [usize; 3], density: f64, seed: u64) -> VoxelGrid {
-    let mut rng = SplitMix(seed);
+    let mut rng = SplitMix::new(seed);
     let mut grid = VoxelGrid::empty(DVec3::ZERO, 0.01, dims, 1 << 30).unwrap();
     for k in 0..dims[2] {
         for j in 0..dims[1] {
@@ -49,7 +34,7 @@ fn random_mask(
     p_counted: f64,
     seed: u64,
 ) -> GripperMask {
-    let mut rng = SplitMix(seed ^ 0xA5A5_A5A5);
+    let mut rng = SplitMix::new(seed ^ 0xA5A5_A5A5);
     let n = side * side * height;
     let solid = (0..n).map(|_| rng.chance(p_solid)).collect();
     let counted = (0..n).map(|_| rng.chance(p_counted)).collect();
@@ -310,4 +295,23 @@ fn thread_count_does_not_change_the_result() {
     let four = run(4);
     assert!(one.len() > 10_000);
     assert_same(&one, &four);
+}
+
+/// A mask made at 5 mm is refused on a 1 cm grid (typed error), accepted at its own size.
+#[test]
+fn a_mask_of_another_voxel_size_is_refused() {
+    let params = gtd_mask::GripperParams::preset("scar-e").unwrap();
+    let mask = GripperMask::generate(&params, 0.005, gtd_mask::MaskModel::Thesis, 1).unwrap();
+    assert_eq!(mask.voxel_size(), Some(0.005));
+    let grid = VoxelGrid::empty(glam::DVec3::ZERO, 0.01, [80, 80, 20], 1 << 20).unwrap();
+    let err = gtd_matcher::match_grid(&grid, &mask, &MatchParams::default()).unwrap_err();
+    assert!(
+        matches!(err, gtd_matcher::MatchError::VoxelSizeMismatch { mask_voxel_size, grid_voxel_size }
+            if mask_voxel_size == 0.005 && grid_voxel_size == 0.01),
+        "{err}"
+    );
+    let err = gtd_matcher::match_pivots(&grid, &mask, &MatchParams::default(), &[]).unwrap_err();
+    assert!(err.to_string().contains("0.005 m voxels"), "{err}");
+    let fine = VoxelGrid::empty(glam::DVec3::ZERO, 0.005, [80, 80, 20], 1 << 20).unwrap();
+    assert!(gtd_matcher::match_grid(&fine, &mask, &MatchParams::default()).is_ok());
 }

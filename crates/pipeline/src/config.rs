@@ -1,4 +1,4 @@
-//! The detector's configuration: every parameter of SPEC.md, serde + TOML, and the thesis presets
+//! The detector's configuration: every parameter of docs/METHOD.md, serde + TOML, and the thesis presets
 //! of Tab. 2-1.
 
 use serde::{Deserialize, Serialize};
@@ -12,6 +12,9 @@ use crate::PipelineError;
 pub struct Config {
     /// Name of the preset this config was derived from (informational).
     pub preset: String,
+    /// Which method runs: `gtd` (the default) or `thesis` (the thesis's algorithm bit for bit,
+    /// for reproduction and the golden fixtures). See docs/METHOD.md.
+    pub method: Method,
     /// The gripper and its mask.
     pub gripper: GripperConfig,
     /// Voxel size, cell budget.
@@ -22,6 +25,8 @@ pub struct Config {
     pub preprocess: PreprocessConfig,
     /// Orientation of the terrain frame.
     pub orientation: OrientationConfig,
+    /// The local ground surface (method `gtd`).
+    pub ground: GroundConfig,
     /// Convex peaks and targets.
     pub curvature: CurvatureConfig,
 }
@@ -38,17 +43,62 @@ pub struct GripperConfig {
     pub model: MaskModelName,
     /// Cylindrical model only: leave cells outside R_u,o out of SSV and GSV (thesis Sec. 5.1.2).
     pub exclude_outside: bool,
+    /// Void layers above the pivot (H_add, `extra_sheet`, Sec. 3.2.4): part of the mask.
+    pub h_add: usize,
 }
 
-/// Mask model names as written in configs and on the command line.
+/// The two methods (docs/METHOD.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Method {
+    /// The thesis's algorithm with its ambiguities decided, kept bit for bit.
+    Thesis,
+    /// The default: the thesis's pipeline with its method-level defects fixed (robust,
+    /// motion-invariant terrain frame; a local ground surface; interpolation that never invents
+    /// terrain far from the data; per-gripper curvature radius).
+    #[default]
+    Gtd,
+}
+
+impl Method {
+    /// The name as written in configs and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Thesis => "thesis",
+            Method::Gtd => "gtd",
+        }
+    }
+}
+
+/// Mask model names as written in configs and on the command line (one type for both: clap's
+/// `ValueEnum` with the `clap` feature).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum MaskModelName {
-    /// SPEC stage 6 `thesis` model (Listing A.5).
+    /// docs/METHOD.md stage 6 `thesis` model (Listing A.5).
     #[default]
     Thesis,
     /// The cylindrical model of thesis Sec. 5.1.1.
     Cylindrical,
+}
+
+impl MaskModelName {
+    /// The name as written in configs: `thesis` or `cylindrical`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MaskModelName::Thesis => "thesis",
+            MaskModelName::Cylindrical => "cylindrical",
+        }
+    }
+    /// The mask model this name selects; `exclude_outside` applies to `cylindrical` only.
+    pub fn model(self, exclude_outside: bool) -> gtd_mask::MaskModel {
+        match self {
+            MaskModelName::Thesis => gtd_mask::MaskModel::Thesis,
+            MaskModelName::Cylindrical => gtd_mask::MaskModel::Cylindrical { exclude_outside },
+        }
+    }
 }
 
 /// Gripper geometry in millimetres and degrees (thesis Tab. 3-2), as written under
@@ -59,7 +109,7 @@ pub type GripperParamsConfig = gtd_mask::GripperParams;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GridConfig {
-    /// Voxel edge length [m] (SPEC stage 5, default 0.01).
+    /// Voxel edge length \[m\] (docs/METHOD.md stage 5, default 0.01).
     pub voxel_size: f64,
     /// Largest grid accepted, in cells; larger grids are refused before allocation.
     pub cell_budget: u64,
@@ -69,13 +119,14 @@ pub struct GridConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MatchingConfig {
-    /// Threshold of solid voxels for the penalty (SPEC stage 7).
+    /// Threshold of solid voxels for the penalty (docs/METHOD.md stage 7).
     pub tsv: i64,
-    /// Void layers above the pivot (H_add, `extra_sheet`).
-    pub h_add: i64,
+    /// Moved to `gripper.h_add` (a mask parameter); given here it is refused with that message.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub h_add: Option<i64>,
     /// G_P at or above which a voxel is graspable (0.8; 0.9 for scenario 3).
     pub graspability_threshold: f64,
-    /// Terrain-frame z below which voxels are ground (Tab. 2-1 "zero-plane threshold") [m].
+    /// Terrain-frame z below which voxels are ground (Tab. 2-1 "zero-plane threshold") \[m\].
     pub ground_threshold: f64,
 }
 
@@ -83,17 +134,20 @@ pub struct MatchingConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PreprocessConfig {
-    /// Voxel-grid centroid downsampling at leaf = voxel size (SPEC stage 2).
+    /// Voxel-grid centroid downsampling at leaf = voxel size (docs/METHOD.md stage 2).
     pub downsample: bool,
-    /// Delaunay interpolation of occluded areas (SPEC stage 4).
+    /// Delaunay interpolation of occluded areas (docs/METHOD.md stage 4).
     pub interpolate: bool,
-    /// Override of the Eq. 3-5 grid spacing [m].
+    /// Override of the Eq. 3-5 grid spacing \[m\].
     pub interp_spacing: Option<f64>,
-    /// Triangles with a longer edge are not used for interpolation [m].
+    /// Triangles with a longer edge are not used for interpolation \[m\].
     pub interp_max_edge: Option<f64>,
+    /// Method `gtd`: no interpolated node farther than this from a measured point \[m\]; default
+    /// `gtd_interp::GAP_SPACINGS` (6) times the cloud's point spacing.
+    pub interp_max_gap: Option<f64>,
 }
 
-/// How z_T of the terrain frame is oriented (SPEC stage 3).
+/// How z_T of the terrain frame is oriented (docs/METHOD.md stage 3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OrientationConfig {
@@ -103,6 +157,41 @@ pub struct OrientationConfig {
     pub viewpoint: [f64; 3],
     /// Up hint in the input frame; default +z.
     pub up: [f64; 3],
+    /// Method `gtd`: what kind of cloud this is — `auto` (decided from the cloud, reported),
+    /// `world` (a pre-scanned map: z_T by the up hint, never upside down, yaw from the cloud)
+    /// or `sensor` (origin = the sensor: z_T toward the viewpoint, Eq. 2-16).
+    pub kind: CloudKindName,
+}
+
+/// Cloud kinds as written in configs and on the command line (method `gtd`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum CloudKindName {
+    /// Decided from the cloud (docs/METHOD.md "Frame").
+    #[default]
+    Auto,
+    /// A world-frame map.
+    World,
+    /// A sensor-frame cloud.
+    Sensor,
+}
+
+/// The local ground surface of method `gtd` (docs/METHOD.md "Ground").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GroundConfig {
+    /// A voxel whose centre lies at most this far above the ground surface is ground \[m\];
+    /// default a third of the gripper's closing height H_c (SCAR-E: 0.03 m).
+    pub clearance: Option<f64>,
+    /// Cell size of the ground grid \[m\]; default 4 voxels.
+    pub cell: Option<f64>,
+    /// Curvature radius of the rolling paraboloid \[m\]: bumps curved more tightly than this are
+    /// objects, gentler undulation is ground.
+    pub radius: f64,
+    /// Half-width of the paraboloid's footprint \[m\]: objects up to twice this wide are lifted off
+    /// the ground surface.
+    pub window: f64,
 }
 
 /// Orientation rule names.
@@ -121,8 +210,9 @@ pub enum OrientationModeName {
 /// Which points feed the targets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Criterion {
-    /// Graspable pivots near a convex peak (SPEC stage 9).
+    /// Graspable pivots near a convex peak (docs/METHOD.md stage 9).
     #[default]
     Combined,
     /// Graspable pivots alone.
@@ -142,21 +232,22 @@ pub enum CurvatureScope {
     Candidates,
 }
 
-/// Convex peaks, combined criterion and targets (SPEC stages 8–9).
+/// Convex peaks, combined criterion and targets (docs/METHOD.md stages 8–9).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CurvatureConfig {
     /// Run the curvature stage and produce targets.
     pub enabled: bool,
-    /// Neighbourhood radius [m] (0.09 for SCAR-E, 0.03 for HubRobo).
-    pub radius: f64,
+    /// Neighbourhood radius \[m\]. Default: 0.09 in method `thesis`; in method `gtd` per gripper
+    /// (SCAR-E 0.09, HubRobo 0.03, LIMBERO 0.06, custom geometry: the finger-joint diameter Ø_FJ).
+    pub radius: Option<f64>,
     /// Fewer neighbours than this leaves a point unclassified.
     pub min_neighbors: usize,
     /// Gaussian curvature floor for a peak [1/m²].
     pub k_min: f64,
-    /// Distance from a graspable pivot to a peak [m]; default 1.5 · voxel size.
+    /// Distance from a graspable pivot to a peak \[m\]; default 1.5 · voxel size.
     pub peak_distance: Option<f64>,
-    /// Clustering tolerance [m]; default the palm diameter.
+    /// Clustering tolerance \[m\]; default the palm diameter.
     pub cluster_tolerance: Option<f64>,
     /// Which points feed the targets.
     pub criterion: Criterion,
@@ -166,7 +257,7 @@ pub struct CurvatureConfig {
 
 impl Default for Config {
     fn default() -> Self {
-        preset("scenario4-prescan").unwrap_or_else(|_| Config::base("scenario4-prescan"))
+        preset(DEFAULT_PRESET).unwrap_or_else(|_| Config::base(DEFAULT_PRESET))
     }
 }
 
@@ -177,6 +268,7 @@ impl Default for GripperConfig {
             params: None,
             model: MaskModelName::Thesis,
             exclude_outside: false,
+            h_add: 1,
         }
     }
 }
@@ -194,7 +286,7 @@ impl Default for MatchingConfig {
     fn default() -> Self {
         Self {
             tsv: 120,
-            h_add: 1,
+            h_add: None,
             graspability_threshold: 0.8,
             ground_threshold: -0.05,
         }
@@ -208,6 +300,7 @@ impl Default for PreprocessConfig {
             interpolate: false,
             interp_spacing: None,
             interp_max_edge: None,
+            interp_max_gap: None,
         }
     }
 }
@@ -218,6 +311,18 @@ impl Default for OrientationConfig {
             mode: OrientationModeName::Auto,
             viewpoint: [0.0; 3],
             up: [0.0, 0.0, 1.0],
+            kind: CloudKindName::Auto,
+        }
+    }
+}
+
+impl Default for GroundConfig {
+    fn default() -> Self {
+        Self {
+            clearance: None,
+            cell: None,
+            radius: 1.0,
+            window: 0.5,
         }
     }
 }
@@ -227,7 +332,7 @@ impl Default for CurvatureConfig {
         let c = gtd_convex::CurvatureParams::default();
         Self {
             enabled: true,
-            radius: 0.09,
+            radius: None,
             min_neighbors: c.min_neighbors,
             k_min: c.k_min,
             peak_distance: None,
@@ -235,6 +340,28 @@ impl Default for CurvatureConfig {
             criterion: Criterion::Combined,
             scope: CurvatureScope::All,
         }
+    }
+}
+
+/// The curvature radius of the thesis (Tab. 2-1 note): 0.09 m.
+pub const THESIS_CURVATURE_RADIUS: f64 = 0.09;
+/// The preset a config without `preset` starts from.
+pub const DEFAULT_PRESET: &str = "scenario4-prescan";
+
+/// Lays `over` onto `base`: tables merge key by key, anything else replaces.
+fn merge_toml(base: &mut toml::Value, over: toml::Value) {
+    match (base, over) {
+        (toml::Value::Table(b), toml::Value::Table(o)) => {
+            for (k, v) in o {
+                match b.get_mut(&k) {
+                    Some(slot) => merge_toml(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
     }
 }
 
@@ -265,13 +392,47 @@ impl Config {
     fn base(name: &str) -> Self {
         Self {
             preset: name.into(),
+            method: Method::default(),
             gripper: GripperConfig::default(),
             grid: GridConfig::default(),
             matching: MatchingConfig::default(),
             preprocess: PreprocessConfig::default(),
             orientation: OrientationConfig::default(),
+            ground: GroundConfig::default(),
             curvature: CurvatureConfig::default(),
         }
+    }
+
+    /// The curvature neighbourhood radius in effect \[m\] (docs/METHOD.md, "Curvature radius").
+    pub fn curvature_radius(&self) -> f64 {
+        if let Some(r) = self.curvature.radius {
+            return r;
+        }
+        match self.method {
+            Method::Thesis => THESIS_CURVATURE_RADIUS,
+            Method::Gtd => match (&self.gripper.params, self.gripper.preset.as_str()) {
+                (Some(p), _) => p.finger_joint_diameter / 1000.0,
+                (None, "hubrobo") => 0.03,
+                (None, "limbero") => 0.06,
+                (None, _) => THESIS_CURVATURE_RADIUS,
+            },
+        }
+    }
+
+    /// The ground clearance in effect \[m\]: the configured one, else H_c / 3.
+    ///
+    /// # Errors
+    /// [`PipelineError::Parameter`] when the gripper is invalid.
+    pub fn ground_clearance(&self) -> Result<f64, PipelineError> {
+        match self.ground.clearance {
+            Some(c) => Ok(c),
+            None => Ok(self.gripper_params()?.grasp_height / 3000.0),
+        }
+    }
+
+    /// The ground grid cell in effect \[m\]: the configured one, else 4 voxels.
+    pub fn ground_cell(&self) -> f64 {
+        self.ground.cell.unwrap_or(4.0 * self.grid.voxel_size)
     }
 
     /// Parses a TOML config; missing keys take the defaults of the default preset.
@@ -279,8 +440,54 @@ impl Config {
     /// # Errors
     /// [`PipelineError::Config`] naming the offending key.
     pub fn from_toml(text: &str) -> Result<Self, PipelineError> {
-        let config: Config = toml::from_str(text)
-            .map_err(|e| PipelineError::Config(e.to_string().trim().to_string()))?;
+        Self::from_toml_with_preset(text, None)
+    }
+
+    /// Parses a TOML config layered over a preset: start from the preset the file's `preset`
+    /// key names (or `preset`, e.g. `--preset` on the command line; both given must agree; the
+    /// default preset without either), then apply the keys the file gives. The result's
+    /// `preset` is that preset's name and every other value is the effective one.
+    ///
+    /// ```
+    /// let c = gtd_pipeline::Config::from_toml("preset = \"scenario1\"\n[matching]\ntsv = 90\n").unwrap();
+    /// assert_eq!(c.grid.voxel_size, 0.005); // from the preset
+    /// assert_eq!(c.gripper.h_add, 5); // from the preset
+    /// assert_eq!(c.matching.tsv, 90); // from the file
+    /// ```
+    ///
+    /// # Errors
+    /// [`PipelineError::Config`] naming the offending key (with its line), or
+    /// [`PipelineError::Parameter`] for an unknown or conflicting preset.
+    pub fn from_toml_with_preset(text: &str, preset: Option<&str>) -> Result<Self, PipelineError> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let config_err =
+            |e: &dyn std::fmt::Display| PipelineError::Config(e.to_string().trim().to_string());
+        // Parsed once as a Config for messages with line numbers (unknown keys, wrong types) ...
+        toml::from_str::<Config>(text).map_err(|e| config_err(&e))?;
+        // ... then the keys given are laid over the preset.
+        let table: toml::Table = toml::from_str(text).map_err(|e| config_err(&e))?;
+        let file_preset = table
+            .get("preset")
+            .and_then(toml::Value::as_str)
+            .map(str::to_string);
+        let name = match (preset, file_preset) {
+            (Some(given), Some(file)) if given != file => {
+                return Err(PipelineError::Parameter {
+                    name: "preset".into(),
+                    why: format!(
+                        "`{given}` was asked for but the config file says preset = \"{file}\""
+                    ),
+                })
+            }
+            (Some(given), _) => given.to_string(),
+            (None, Some(file)) => file,
+            (None, None) => DEFAULT_PRESET.to_string(),
+        };
+        let base = self::preset(&name)?;
+        let mut merged = toml::Value::try_from(&base).map_err(|e| config_err(&e))?;
+        merge_toml(&mut merged, toml::Value::Table(table));
+        let mut config: Config = merged.try_into().map_err(|e| config_err(&e))?;
+        config.preset = name;
         config.validate()?;
         Ok(config)
     }
@@ -295,6 +502,14 @@ impl Config {
     /// # Errors
     /// [`PipelineError::Parameter`] naming the first invalid parameter.
     pub fn validate(&self) -> Result<(), PipelineError> {
+        self.validated_gripper().map(|_| ())
+    }
+
+    /// [`Config::validate`], returning the validated gripper geometry (validated once).
+    ///
+    /// # Errors
+    /// [`PipelineError::Parameter`] naming the first invalid parameter.
+    pub fn validated_gripper(&self) -> Result<gtd_mask::GripperParams, PipelineError> {
         let bad = |name: &str, why: String| {
             Err(PipelineError::Parameter {
                 name: name.into(),
@@ -320,10 +535,17 @@ impl Config {
                 ),
             );
         }
-        if self.matching.h_add < 0 || self.matching.h_add > 4096 {
+        if self.matching.h_add.is_some() {
             return bad(
                 "matching.h_add",
-                format!("must be in 0..=4096 layers, got {}", self.matching.h_add),
+                "moved to `gripper.h_add` (the void layers above the pivot belong to the mask)"
+                    .into(),
+            );
+        }
+        if self.gripper.h_add > 4096 {
+            return bad(
+                "gripper.h_add",
+                format!("must be in 0..=4096 layers, got {}", self.gripper.h_add),
             );
         }
         let t = self.matching.graspability_threshold;
@@ -342,6 +564,7 @@ impl Config {
                 "preprocess.interp_max_edge",
                 self.preprocess.interp_max_edge,
             ),
+            ("preprocess.interp_max_gap", self.preprocess.interp_max_gap),
             ("curvature.peak_distance", self.curvature.peak_distance),
             (
                 "curvature.cluster_tolerance",
@@ -357,12 +580,21 @@ impl Config {
                 }
             }
         }
-        let r = self.curvature.radius;
-        if !(r.is_finite() && r > 0.0) {
-            return bad(
-                "curvature.radius",
-                format!("must be a positive length in metres, got {r}"),
-            );
+        for (name, v) in [
+            ("curvature.radius", self.curvature.radius),
+            ("ground.clearance", self.ground.clearance),
+            ("ground.cell", self.ground.cell),
+            ("ground.radius", Some(self.ground.radius)),
+            ("ground.window", Some(self.ground.window)),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return bad(
+                        name,
+                        format!("must be a positive length in metres, got {v}"),
+                    );
+                }
+            }
         }
         if !self.curvature.k_min.is_finite() {
             return bad("curvature.k_min", "must be finite".into());
@@ -379,8 +611,7 @@ impl Config {
         if up.iter().map(|c| c * c).sum::<f64>() < 1e-24 {
             return bad("orientation.up", "must not be the zero vector".into());
         }
-        self.gripper_params()?;
-        Ok(())
+        self.gripper_params()
     }
 
     /// The gripper geometry this config selects, validated.
@@ -413,7 +644,7 @@ impl Config {
 /// ```
 /// let c = gtd_pipeline::preset("scenario1").unwrap();
 /// assert_eq!(c.grid.voxel_size, 0.005);
-/// assert_eq!(c.matching.h_add, 5);
+/// assert_eq!(c.gripper.h_add, 5);
 /// ```
 pub fn preset(name: &str) -> Result<Config, PipelineError> {
     let mut c = Config::base(name);
@@ -438,7 +669,7 @@ pub fn preset(name: &str) -> Result<Config, PipelineError> {
     c.preprocess.interpolate = interpolate;
     c.matching.ground_threshold = ground;
     c.grid.voxel_size = voxel;
-    c.matching.h_add = h_add;
+    c.gripper.h_add = h_add;
     c.matching.graspability_threshold = threshold;
     if name.ends_with("-realtime") {
         c.curvature.scope = CurvatureScope::Candidates;

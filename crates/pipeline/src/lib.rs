@@ -1,7 +1,7 @@
 //! Composes the SRL-GTD stages into one detector: point cloud (or a camera rig's depth images)
 //! in, Graspability Map, Curvature Map and ranked graspable targets out.
 //!
-//! Stage order (SPEC.md; thesis Sec. 3.2, Fig. 3-2): non-finite filter → voxel-grid
+//! Stage order (docs/METHOD.md; thesis Sec. 3.2, Fig. 3-2): non-finite filter → voxel-grid
 //! downsampling (leaf = voxel size) → regression plane and terrain frame → interpolation (if on)
 //! → voxel grid → voxel matching → ground flag → convex peaks → combined criterion → targets.
 //! The [`Pipeline`] builds the gripper mask once and can be run on many clouds; every
@@ -34,11 +34,13 @@ mod config;
 mod run;
 
 pub use config::{
-    preset, preset_description, Config, Criterion, CurvatureConfig, CurvatureScope, GridConfig,
-    GripperConfig, GripperParamsConfig, MaskModelName, MatchingConfig, OrientationConfig,
-    OrientationModeName, PreprocessConfig, PRESET_NAMES,
+    preset, preset_description, CloudKindName, Config, Criterion, CurvatureConfig, CurvatureScope,
+    GridConfig, GripperConfig, GripperParamsConfig, GroundConfig, MaskModelName, MatchingConfig,
+    Method, OrientationConfig, OrientationModeName, PreprocessConfig, PRESET_NAMES,
+    THESIS_CURVATURE_RADIUS,
 };
-pub use run::{Detection, Pipeline, StageTime, TargetReport, NOT_EVALUATED};
+pub use gtd_grasp::{GraspFit, GraspPose, GraspScore};
+pub use run::{Detection, Pipeline, StageTime, TargetPose, TargetReport, NOT_EVALUATED};
 
 /// Errors of the pipeline: a bad parameter, or a stage that refused its input.
 #[derive(Debug, thiserror::Error)]
@@ -54,7 +56,7 @@ pub enum PipelineError {
         /// What is wrong with it.
         why: String,
     },
-    /// A stage failed on this input.
+    /// A stage failed on this input (a condition the pipeline itself checks).
     #[error("{stage}: {message}")]
     Stage {
         /// Which stage.
@@ -62,11 +64,53 @@ pub enum PipelineError {
         /// The stage's error.
         message: String,
     },
+    /// A stage crate refused its input: its typed error is kept as the source.
+    #[error("{stage}: {source}")]
+    Failed {
+        /// Which stage.
+        stage: &'static str,
+        /// The stage crate's error.
+        #[source]
+        source: StageError,
+    },
 }
 
-pub(crate) fn stage_error(stage: &'static str) -> impl Fn(&dyn std::fmt::Display) -> PipelineError {
-    move |e| PipelineError::Stage {
+/// The typed error of the stage crate that failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StageError {
+    /// gtd-merge (rig merge, downsampling).
+    #[error(transparent)]
+    Merge(#[from] gtd_merge::MergeError),
+    /// gtd-plane (plane fit, terrain frame).
+    #[error(transparent)]
+    Plane(#[from] gtd_plane::PlaneError),
+    /// gtd-ground (the ground surface of method `gtd`).
+    #[error(transparent)]
+    Ground(#[from] gtd_ground::GroundError),
+    /// gtd-grasp (the surface scorer of method `gtd`).
+    #[error(transparent)]
+    Grasp(#[from] gtd_grasp::GraspError),
+    /// gtd-interp (interpolation).
+    #[error(transparent)]
+    Interp(#[from] gtd_interp::InterpError),
+    /// gtd-voxel (occupancy grid).
+    #[error(transparent)]
+    Voxel(#[from] gtd_voxel::VoxelError),
+    /// gtd-matcher (voxel matching).
+    #[error(transparent)]
+    Match(#[from] gtd_matcher::MatchError),
+    /// gtd-convex (curvature, combined points, targets).
+    #[error(transparent)]
+    Convex(#[from] gtd_convex::ConvexError),
+}
+
+/// Wraps a stage crate's error with the stage's name, keeping it typed.
+pub(crate) fn stage_failed<E: Into<StageError>>(
+    stage: &'static str,
+) -> impl Fn(E) -> PipelineError {
+    move |e| PipelineError::Failed {
         stage,
-        message: e.to_string(),
+        source: e.into(),
     }
 }

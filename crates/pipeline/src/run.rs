@@ -5,13 +5,19 @@ use std::time::Instant;
 
 use glam::DVec3;
 use gtd_convex::{CurvatureParams, PointCurvature, SurfaceClass};
-use gtd_mask::{GripperMask, MaskModel};
+use gtd_grasp::{GraspFit, GraspParams, GraspPose, GraspScore, GraspScorer};
+use gtd_mask::GripperMask;
 use gtd_matcher::{MatchParams, PivotScore};
-use gtd_plane::{FrameDiagnostics, OrientationMode, OrientationPolicy, TerrainFrame};
+use gtd_plane::{
+    CloudKind, FrameDiagnostics, GtdFramePolicy, KindChoice, OrientationMode, OrientationPolicy,
+    TerrainFrame,
+};
 use gtd_voxel::VoxelGrid;
 
-use crate::config::{Config, Criterion, CurvatureScope, MaskModelName, OrientationModeName};
-use crate::{stage_error, PipelineError};
+use crate::config::{
+    CloudKindName, Config, Criterion, CurvatureScope, Method, OrientationModeName,
+};
+use crate::{stage_failed, PipelineError};
 
 /// Curvature of a point the `candidates` scope did not evaluate: unclassified, no neighbours.
 pub const NOT_EVALUATED: PointCurvature = PointCurvature {
@@ -22,6 +28,21 @@ pub const NOT_EVALUATED: PointCurvature = PointCurvature {
     neighbors: 0,
 };
 
+/// Method `gtd`: the surface scorer's geometry from the config's gripper, with the ring width
+/// set by the voxel size (the downsampled cloud's spacing); `None` in method `thesis`.
+fn grasp_params(config: &Config) -> Result<Option<GraspParams>, PipelineError> {
+    if config.method != Method::Gtd {
+        return Ok(None);
+    }
+    let gripper = config.validated_gripper()?;
+    GraspParams::from_gripper(&gripper, config.grid.voxel_size)
+        .map(Some)
+        .map_err(|e| PipelineError::Parameter {
+            name: "gripper".into(),
+            why: e.to_string(),
+        })
+}
+
 /// Wall time of one stage.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StageTime {
@@ -31,7 +52,7 @@ pub struct StageTime {
     pub ms: f64,
 }
 
-/// A graspable target in both frames (SPEC stage 9).
+/// A graspable target in both frames (docs/METHOD.md stage 9).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TargetReport {
     /// 1 = best.
@@ -50,11 +71,28 @@ pub struct TargetReport {
     pub best_input: DVec3,
     /// Index into [`Detection::scores`] of the best voxel.
     pub best_pivot: usize,
+    /// Method `gtd`: the grasp pose at the best voxel (SPEC "Two methods" 6); `None` in method
+    /// `thesis`.
+    pub pose: Option<TargetPose>,
+}
+
+/// A target's grasp pose in both frames and the fit figures that ranked it (method `gtd`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TargetPose {
+    /// Position, approach direction (unit, out of the surface into free space) and the
+    /// right-handed local frame, terrain frame.
+    pub terrain: GraspPose,
+    /// The same pose in the input frame.
+    pub input: GraspPose,
+    /// The fit figures of the best voxel.
+    pub fit: GraspFit,
 }
 
 /// Everything one run produced.
 #[derive(Debug, Clone)]
 pub struct Detection {
+    /// The method that ran.
+    pub method: Method,
     /// Points handed to the run.
     pub input_points: usize,
     /// Non-finite points removed.
@@ -73,16 +111,26 @@ pub struct Detection {
     pub interp_spacing: Option<f64>,
     /// The occupancy grid, terrain frame.
     pub grid: VoxelGrid,
-    /// One score per pivot, in pivot order.
+    /// One score per pivot, in pivot order. Method `gtd`: `graspability` is the surface-based
+    /// G_P of [`Detection::grasp`] (SSV, GSV and G stay the voxel matcher's, for reference).
     pub scores: Vec<PivotScore>,
-    /// Per pivot: terrain-frame z of the voxel centre below the ground threshold.
+    /// Method `gtd`: per pivot, the surface-based score with its pose and fit figures
+    /// (gtd-grasp); empty in method `thesis`.
+    pub grasp: Vec<GraspScore>,
+    /// Per pivot: ground. Method `thesis`: terrain-frame z of the voxel centre below the
+    /// zero-plane threshold; method `gtd`: within the clearance of the local ground surface.
     pub ground: Vec<bool>,
+    /// Per pivot: the voxel holds only interpolated surface, no measured point is near it
+    /// (method `gtd` with interpolation; all `false` otherwise). Such voxels never become targets.
+    pub interpolated: Vec<bool>,
+    /// Method `gtd`: the local ground surface the `ground` flags were taken from (terrain frame).
+    pub ground_surface: Option<gtd_ground::GroundSurface>,
     /// Per point of `surface_cloud`, when the curvature stage ran (points outside the
     /// evaluated scope are [`NOT_EVALUATED`]).
     pub curvature: Option<Vec<PointCurvature>>,
     /// Points of `surface_cloud` where curvature was evaluated (with at least one neighbour).
     pub curvature_evaluated: usize,
-    /// Pivot indices that passed the combined criterion (SPEC stage 9).
+    /// Pivot indices that passed the combined criterion (docs/METHOD.md stage 9).
     pub combined: Vec<usize>,
     /// Ranked targets, best first.
     pub targets: Vec<TargetReport>,
@@ -117,11 +165,50 @@ impl Detection {
     }
 }
 
+/// Where a cloud came from (the rig's is in the robot frame, z up).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Source {
+    Cloud,
+    Rig,
+}
+
+/// Per pivot: no voxel of its 3×3×3 neighbourhood holds a measured point, so the pivot stands
+/// on interpolated surface only.
+fn interpolated_only(
+    grid: &VoxelGrid,
+    scores: &[PivotScore],
+    measured: &[DVec3],
+    cell_budget: u64,
+) -> Result<Vec<bool>, PipelineError> {
+    let mut occupied = VoxelGrid::empty(grid.origin(), grid.voxel_size(), grid.dims(), cell_budget)
+        .map_err(stage_failed("interpolation flags"))?;
+    for &p in measured {
+        if let Some([i, j, k]) = grid.index_of(p) {
+            occupied
+                .set(i, j, k, true)
+                .map_err(stage_failed("interpolation flags"))?;
+        }
+    }
+    Ok(scores
+        .iter()
+        .map(|s| {
+            let [i, j, k] = s.index.map(|v| v as i64);
+            !(-1..=1).any(|dk| {
+                (-1..=1).any(|dj| (-1..=1).any(|di| occupied.get_signed(i + di, j + dj, k + dk)))
+            })
+        })
+        .collect())
+}
+
 /// The detector: a validated config and the gripper mask built from it.
 #[derive(Debug, Clone)]
 pub struct Pipeline {
     config: Config,
     mask: GripperMask,
+    /// The validated gripper geometry.
+    gripper: gtd_mask::GripperParams,
+    /// Method `gtd`: the surface scorer's gripper geometry.
+    grasp: Option<GraspParams>,
 }
 
 struct Clock {
@@ -152,23 +239,30 @@ impl Pipeline {
     /// # Errors
     /// [`PipelineError::Parameter`] for any invalid parameter.
     pub fn new(config: Config) -> Result<Self, PipelineError> {
-        config.validate()?;
-        let params = config.gripper_params()?;
-        let model = match config.gripper.model {
-            MaskModelName::Thesis => MaskModel::Thesis,
-            MaskModelName::Cylindrical => MaskModel::Cylindrical {
-                exclude_outside: config.gripper.exclude_outside,
-            },
-        };
-        let h_add = usize::try_from(config.matching.h_add).unwrap_or(0);
+        let params = config.validated_gripper()?;
+        let model = config.gripper.model.model(config.gripper.exclude_outside);
+        let h_add = config.gripper.h_add;
         let mask =
             GripperMask::generate(&params, config.grid.voxel_size, model, h_add).map_err(|e| {
+                let name = match &e {
+                    gtd_mask::MaskError::VoxelSize(_) => "grid.voxel_size".to_string(),
+                    gtd_mask::MaskError::InvalidParameter { parameter, .. } => {
+                        format!("gripper.params.{parameter}")
+                    }
+                    _ => "gripper".to_string(),
+                };
                 PipelineError::Parameter {
-                    name: "gripper".into(),
+                    name,
                     why: e.to_string(),
                 }
             })?;
-        Ok(Self { config, mask })
+        let grasp = grasp_params(&config)?;
+        Ok(Self {
+            config,
+            mask,
+            gripper: params,
+            grasp,
+        })
     }
 
     /// A pipeline with a mask given directly (e.g. loaded from a voxel list); its `h_add` is
@@ -177,11 +271,23 @@ impl Pipeline {
     /// # Errors
     /// [`PipelineError::Parameter`] for any invalid parameter.
     pub fn with_mask(config: Config, mask: GripperMask) -> Result<Self, PipelineError> {
-        config.validate()?;
-        let h_add = usize::try_from(config.matching.h_add).unwrap_or(0);
+        let gripper = config.validated_gripper()?;
+        let h_add = config.gripper.h_add;
+        let cs = config.grid.voxel_size;
+        if let Some(made_for) = mask.voxel_size() {
+            if (made_for - cs).abs() > 1e-9 * cs {
+                return Err(PipelineError::Parameter {
+                    name: "grid.voxel_size".into(),
+                    why: format!("{cs} m, but the mask was made for {made_for} m voxels"),
+                });
+            }
+        }
+        let grasp = grasp_params(&config)?;
         Ok(Self {
-            mask: mask.with_h_add(h_add),
+            mask: mask.with_h_add(h_add).with_voxel_size(cs),
             config,
+            gripper,
+            grasp,
         })
     }
 
@@ -196,7 +302,9 @@ impl Pipeline {
     }
 
     /// Runs the real-time case: merges the rig's depth images into one robot-frame cloud
-    /// (SPEC stages 1–2), then [`Pipeline::run`]. The merge time is reported as stage `merge`.
+    /// (docs/METHOD.md stages 1–2), then the stages of [`Pipeline::run`]; in method `gtd` the terrain
+    /// frame uses the robot's up (+z, REP-103) and x axis. The merge time is reported as stage
+    /// `merge`.
     ///
     /// # Errors
     /// Any stage's error.
@@ -206,9 +314,9 @@ impl Pipeline {
         images: &[gtd_camera::DepthImage],
     ) -> Result<Detection, PipelineError> {
         let start = Instant::now();
-        let cloud = gtd_merge::merge(rig, images).map_err(|e| stage_error("merge")(&e))?;
+        let cloud = gtd_merge::merge(rig, images).map_err(stage_failed("merge"))?;
         let merge_ms = start.elapsed().as_secs_f64() * 1e3;
-        let mut detection = self.run(&cloud)?;
+        let mut detection = self.run_cloud(&cloud, Source::Rig)?;
         detection.timings.insert(
             0,
             StageTime {
@@ -225,6 +333,10 @@ impl Pipeline {
     /// [`PipelineError::Stage`] naming the stage that refused the input (too few points, grid
     /// over budget, …).
     pub fn run(&self, cloud: &[DVec3]) -> Result<Detection, PipelineError> {
+        self.run_cloud(cloud, Source::Cloud)
+    }
+
+    fn run_cloud(&self, cloud: &[DVec3], source: Source) -> Result<Detection, PipelineError> {
         let c = &self.config;
         let cs = c.grid.voxel_size;
         let mut clock = Clock::new();
@@ -246,36 +358,37 @@ impl Pipeline {
         }
         clock.lap("filter");
 
-        let points = if c.preprocess.downsample {
-            gtd_merge::voxel_downsample(&finite, cs).map_err(|e| stage_error("downsample")(&e))?
-        } else {
-            finite.into_owned()
+        let (frame, frame_diagnostics, terrain_cloud) = match c.method {
+            Method::Thesis => self.thesis_frame(finite, &mut clock)?,
+            Method::Gtd => self.gtd_frame(finite, source, &mut clock)?,
         };
-        let downsampled_points = points.len();
-        clock.lap("downsample");
-
-        let policy = OrientationPolicy {
-            mode: match c.orientation.mode {
-                OrientationModeName::Auto => OrientationMode::Auto,
-                OrientationModeName::Viewpoint => OrientationMode::Viewpoint,
-                OrientationModeName::Up => OrientationMode::UpHint,
-            },
-            viewpoint: DVec3::from_array(c.orientation.viewpoint),
-            up: DVec3::from_array(c.orientation.up),
-        };
-        let (frame, frame_diagnostics) =
-            gtd_plane::terrain_frame(&points, &policy).map_err(|e| stage_error("plane fit")(&e))?;
-        let terrain_cloud = frame.to_terrain_all(&points);
-        clock.lap("plane");
+        let downsampled_points = terrain_cloud.len();
 
         let (surface_cloud, interp_spacing) = if c.preprocess.interpolate {
+            let max_gap = match c.method {
+                Method::Thesis => None,
+                Method::Gtd => c.preprocess.interp_max_gap.or_else(|| {
+                    gtd_interp::point_spacing(&terrain_cloud).map(|s| gtd_interp::GAP_SPACINGS * s)
+                }),
+            };
             let options = gtd_interp::InterpOptions {
                 spacing: c.preprocess.interp_spacing,
                 max_edge: c.preprocess.interp_max_edge,
+                max_gap,
                 ..gtd_interp::InterpOptions::default()
             };
             let interp = gtd_interp::interpolate(&terrain_cloud, &options)
-                .map_err(|e| stage_error("interpolation")(&e))?;
+                .map_err(stage_failed("interpolation"))?;
+            if interp.points.is_empty() {
+                return Err(PipelineError::Stage {
+                    stage: "interpolation",
+                    message: format!(
+                        "no point left: no triangle is shorter than preprocess.interp_max_edge = {} m; \
+                         raise it or leave it unset",
+                        c.preprocess.interp_max_edge.unwrap_or(f64::INFINITY)
+                    ),
+                });
+            }
             (interp.points, Some(interp.spacing))
         } else {
             (terrain_cloud.clone(), None)
@@ -283,20 +396,67 @@ impl Pipeline {
         clock.lap("interpolate");
 
         let grid = VoxelGrid::from_points(&surface_cloud, cs, c.grid.cell_budget)
-            .map_err(|e| stage_error("voxel grid")(&e))?;
+            .map_err(stage_failed("voxel grid"))?;
         clock.lap("voxelize");
 
         let tsv = u32::try_from(c.matching.tsv).unwrap_or(u32::MAX);
-        let scores = gtd_matcher::match_grid(&grid, &self.mask, &MatchParams { tsv })
-            .map_err(|e| stage_error("matching")(&e))?;
+        let mut scores = gtd_matcher::match_grid(&grid, &self.mask, &MatchParams { tsv })
+            .map_err(stage_failed("matching"))?;
         clock.lap("matching");
 
-        let ground: Vec<bool> = scores
-            .iter()
-            .map(|s| grid.centre(s.index).z < c.matching.ground_threshold)
-            .collect();
+        // Method `gtd`: score the pivots against the measured surface (gtd-grasp), not the
+        // voxel layers; interpolated surface is not measured and counts as unseen.
+        let grasp = match (c.method, self.grasp) {
+            (Method::Gtd, Some(params)) => {
+                let scorer =
+                    GraspScorer::new(&terrain_cloud, params).map_err(stage_failed("grasp"))?;
+                let pivots: Vec<DVec3> = scores.iter().map(|s| grid.centre(s.index)).collect();
+                let grasp = scorer.score_all(&pivots);
+                for (s, g) in scores.iter_mut().zip(&grasp) {
+                    s.graspability = g.graspability;
+                }
+                clock.lap("grasp");
+                grasp
+            }
+            _ => Vec::new(),
+        };
+
+        let (ground, ground_surface) = match c.method {
+            Method::Thesis => (
+                scores
+                    .iter()
+                    .map(|s| grid.centre(s.index).z < c.matching.ground_threshold)
+                    .collect(),
+                None,
+            ),
+            Method::Gtd => {
+                let surface = gtd_ground::GroundSurface::estimate(
+                    &terrain_cloud,
+                    &gtd_ground::GroundParams {
+                        cell: c.ground_cell(),
+                        radius: c.ground.radius,
+                        window: c.ground.window,
+                        ..gtd_ground::GroundParams::default()
+                    },
+                )
+                .map_err(stage_failed("ground"))?;
+                let clearance = c.ground_clearance()?;
+                let flags = scores
+                    .iter()
+                    .map(|s| surface.height_above(grid.centre(s.index)) <= clearance)
+                    .collect();
+                (flags, Some(surface))
+            }
+        };
+        let interpolated = match (c.method, interp_spacing) {
+            (Method::Gtd, Some(_)) => {
+                interpolated_only(&grid, &scores, &terrain_cloud, c.grid.cell_budget)?
+            }
+            _ => vec![false; scores.len()],
+        };
 
         let mut detection = Detection {
+            method: c.method,
             input_points: cloud.len(),
             dropped_non_finite,
             downsampled_points,
@@ -307,7 +467,10 @@ impl Pipeline {
             interp_spacing,
             grid,
             scores,
+            grasp,
             ground,
+            interpolated,
+            ground_surface,
             curvature: None,
             curvature_evaluated: 0,
             combined: Vec::new(),
@@ -323,17 +486,128 @@ impl Pipeline {
         Ok(detection)
     }
 
+    /// Method `thesis`: downsampling in the input frame, then the regression plane and the
+    /// orientation rule of SPEC stage 3.
+    fn thesis_frame(
+        &self,
+        finite: Cow<[DVec3]>,
+        clock: &mut Clock,
+    ) -> Result<(TerrainFrame, FrameDiagnostics, Vec<DVec3>), PipelineError> {
+        let c = &self.config;
+        let points = if c.preprocess.downsample {
+            gtd_merge::voxel_downsample(&finite, c.grid.voxel_size)
+                .map_err(stage_failed("downsample"))?
+        } else {
+            finite.into_owned()
+        };
+        clock.lap("downsample");
+        let policy = OrientationPolicy {
+            mode: match c.orientation.mode {
+                OrientationModeName::Auto => OrientationMode::Auto,
+                OrientationModeName::Viewpoint => OrientationMode::Viewpoint,
+                OrientationModeName::Up => OrientationMode::UpHint,
+            },
+            viewpoint: DVec3::from_array(c.orientation.viewpoint),
+            up: DVec3::from_array(c.orientation.up),
+        };
+        let (frame, diagnostics) =
+            gtd_plane::terrain_frame(&points, &policy).map_err(stage_failed("plane fit"))?;
+        let terrain = frame.to_terrain_all(&points);
+        clock.lap("plane");
+        Ok((frame, diagnostics, terrain))
+    }
+
+    /// Method `gtd` (docs/METHOD.md "Frame"): the cloud kind and the frame from every finite
+    /// point, downsampling in that frame (leaves that move with the cloud), then the
+    /// lower-envelope refit. The rig's cloud is downsampled first (speed; it needs no motion
+    /// invariance, its frame is the robot's).
+    fn gtd_frame(
+        &self,
+        finite: Cow<[DVec3]>,
+        source: Source,
+        clock: &mut Clock,
+    ) -> Result<(TerrainFrame, FrameDiagnostics, Vec<DVec3>), PipelineError> {
+        let c = &self.config;
+        let cs = c.grid.voxel_size;
+        let kind = match (source, c.orientation.mode, c.orientation.kind) {
+            (_, OrientationModeName::Up, _)
+            | (_, OrientationModeName::Auto, CloudKindName::World) => {
+                KindChoice::Forced(CloudKind::World)
+            }
+            (_, OrientationModeName::Viewpoint, _)
+            | (_, OrientationModeName::Auto, CloudKindName::Sensor) => {
+                KindChoice::Forced(CloudKind::Sensor)
+            }
+            (Source::Rig, OrientationModeName::Auto, CloudKindName::Auto) => {
+                KindChoice::Forced(CloudKind::Robot)
+            }
+            (Source::Cloud, OrientationModeName::Auto, CloudKindName::Auto) => KindChoice::Auto,
+        };
+        let policy = GtdFramePolicy {
+            kind,
+            viewpoint: DVec3::from_array(c.orientation.viewpoint),
+            up: DVec3::from_array(c.orientation.up),
+        };
+        let downsample = |points: &[DVec3]| {
+            if c.preprocess.downsample {
+                gtd_merge::voxel_downsample(points, cs).map_err(stage_failed("downsample"))
+            } else {
+                Ok(points.to_vec())
+            }
+        };
+        let plane_error = stage_failed::<gtd_plane::PlaneError>("plane fit");
+        let (frame, mut diagnostics, terrain) = if source == Source::Rig {
+            let points = downsample(&finite)?;
+            clock.lap("downsample");
+            let (frame, diagnostics) =
+                gtd_plane::terrain_frame_gtd(&points, &policy).map_err(&plane_error)?;
+            let terrain = frame.to_terrain_all(&points);
+            clock.lap("plane");
+            (frame, diagnostics, terrain)
+        } else {
+            let (frame, diagnostics) =
+                gtd_plane::terrain_frame_gtd(&finite, &policy).map_err(&plane_error)?;
+            let terrain = frame.to_terrain_all(&finite);
+            drop(finite);
+            clock.lap("plane");
+            let terrain = downsample(&terrain)?;
+            clock.lap("downsample");
+            (frame, diagnostics, terrain)
+        };
+        let envelope = gtd_plane::lower_envelope_plane(&terrain, DVec3::Z).map_err(&plane_error)?;
+        // Turn the frame onto the envelope's normal; the points are turned in terrain
+        // coordinates (not through the input frame: survey offsets would round them).
+        let local = gtd_plane::tilt_rotation(envelope.plane.normal);
+        let inverse = local.transpose();
+        let terrain: Vec<DVec3> = terrain.iter().map(|&p| inverse * p).collect();
+        let frame = TerrainFrame {
+            origin: frame.origin,
+            rotation: frame.rotation * local,
+        };
+        diagnostics.envelope = Some(envelope);
+        diagnostics.tilt_from_input_z_rad = frame.z_axis().z.clamp(-1.0, 1.0).acos();
+        clock.lap("envelope");
+        Ok((frame, diagnostics, terrain))
+    }
+
     fn targets(&self, d: &mut Detection, clock: &mut Clock) -> Result<(), PipelineError> {
         let c = &self.config;
         let cs = c.grid.voxel_size;
         let params = CurvatureParams {
-            radius: c.curvature.radius,
+            radius: c.curvature_radius(),
             min_neighbors: c.curvature.min_neighbors,
             k_min: c.curvature.k_min,
         };
         let pivots: Vec<DVec3> = d.scores.iter().map(|s| d.grid.centre(s.index)).collect();
         let gp: Vec<f64> = d.scores.iter().map(|s| s.graspability).collect();
         let threshold = c.matching.graspability_threshold;
+        // Ground and interpolated-only voxels never become targets.
+        let excluded: Vec<bool> = d
+            .ground
+            .iter()
+            .zip(&d.interpolated)
+            .map(|(&g, &i)| g || i)
+            .collect();
         let distance = c.curvature.peak_distance.unwrap_or(1.5 * cs);
         let curvature = match c.curvature.scope {
             CurvatureScope::All => gtd_convex::compute_curvature(&d.surface_cloud, &params),
@@ -341,7 +615,7 @@ impl Pipeline {
                 // A peak farther than `distance` from every graspable pivot cannot combine:
                 // evaluate only the surface near those pivots.
                 let graspable: Vec<DVec3> = (0..gp.len())
-                    .filter(|&i| gp[i] >= threshold && !d.ground[i])
+                    .filter(|&i| gp[i] >= threshold && !excluded[i])
                     .map(|i| pivots[i])
                     .collect();
                 gtd_convex::points_near(&d.surface_cloud, &graspable, distance).and_then(
@@ -359,7 +633,7 @@ impl Pipeline {
                 )
             }
         }
-        .map_err(|e| stage_error("curvature")(&e))?;
+        .map_err(stage_failed("curvature"))?;
         d.curvature_evaluated = curvature.iter().filter(|k| k.neighbors > 0).count();
         clock.lap("curvature");
 
@@ -371,22 +645,37 @@ impl Pipeline {
             .map(|(p, _)| *p)
             .collect();
         d.combined =
-            gtd_convex::combined_points(&pivots, &gp, &d.ground, &peaks, threshold, distance)
-                .map_err(|e| stage_error("combined criterion")(&e))?;
+            gtd_convex::combined_points(&pivots, &gp, &excluded, &peaks, threshold, distance)
+                .map_err(stage_failed("combined criterion"))?;
         let candidates: Vec<usize> = match c.curvature.criterion {
             Criterion::Combined => d.combined.clone(),
             Criterion::Graspability => (0..gp.len())
-                .filter(|&i| gp[i] >= threshold && !d.ground[i])
+                .filter(|&i| gp[i] >= threshold && !excluded[i])
                 .collect(),
         };
-        let palm_m = self
-            .config
-            .gripper_params()
-            .map(|p| p.palm_diameter / 1000.0)
-            .unwrap_or(0.071);
+        let palm_m = self.gripper.palm_diameter / 1000.0;
         let tolerance = c.curvature.cluster_tolerance.unwrap_or(palm_m);
-        let clusters = gtd_convex::cluster_targets(&pivots, &gp, &candidates, tolerance)
-            .map_err(|e| stage_error("targets")(&e))?;
+        let mut clusters = gtd_convex::cluster_targets(&pivots, &gp, &candidates, tolerance)
+            .map_err(stage_failed("targets"))?;
+        // Method `gtd`: many voxels of a hold score G_P = 1 (it can be grasped from a range of
+        // directions); among the members that tie with the best, the one nearest the centroid
+        // is the best voxel — the top of a dome, not a point on its rim.
+        if c.method == Method::Gtd {
+            for t in &mut clusters {
+                let mut best = (t.best - t.centroid).length();
+                for &i in &t.member_indices {
+                    let (Some(&g), Some(&p)) = (gp.get(i), pivots.get(i)) else {
+                        continue;
+                    };
+                    let dist = (p - t.centroid).length();
+                    if g >= t.score && dist < best {
+                        best = dist;
+                        t.best = p;
+                        t.best_index = i;
+                    }
+                }
+            }
+        }
         d.targets = clusters
             .into_iter()
             .enumerate()
@@ -399,6 +688,13 @@ impl Pipeline {
                 centroid_input: d.frame.to_input(t.centroid),
                 best_input: d.frame.to_input(t.best),
                 best_pivot: t.best_index,
+                pose: d.grasp.get(t.best_index).and_then(|g| {
+                    g.pose.map(|p| TargetPose {
+                        terrain: p,
+                        input: p.transformed(d.frame.rotation, d.frame.origin),
+                        fit: g.fit,
+                    })
+                }),
             })
             .collect();
         d.curvature = Some(curvature);

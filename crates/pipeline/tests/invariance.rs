@@ -82,7 +82,14 @@ proptest! {
         let a = run(base, &cloud);
         let b = run(moved_config, &moved);
         prop_assert_eq!(a.grid.dims(), b.grid.dims());
-        prop_assert_eq!(scores(&a), scores(&b));
+        // The voxel counts are exact; method gtd's surface score (floating point on the moved
+        // points) agrees to rounding.
+        let counts = |d: &Detection| d.scores.iter().map(|s| (s.ssv, s.gsv)).collect::<Vec<_>>();
+        prop_assert_eq!(counts(&a), counts(&b));
+        for (sa, sb) in a.scores.iter().zip(&b.scores) {
+            prop_assert!((sa.graspability - sb.graspability).abs() < 1e-6,
+                "{} vs {}", sa.graspability, sb.graspability);
+        }
 
         // With downsampling on, leaves are input-frame aligned: compare the distributions.
         let mut on = config(true);
@@ -109,7 +116,14 @@ proptest! {
         let c = run(config(true), &doubled);
         prop_assert_eq!(&a.terrain_cloud, &b.terrain_cloud);
         prop_assert_eq!(scores(&a), scores(&b));
-        prop_assert_eq!(scores(&a), scores(&c));
+        // Voxel counts exact; method gtd's surface G_P (floating point on the downsampled
+        // centroids of the doubled cloud) to rounding.
+        let counts = |d: &Detection| d.scores.iter().map(|s| (s.ssv, s.gsv)).collect::<Vec<_>>();
+        prop_assert_eq!(counts(&a), counts(&c));
+        for (sa, sc) in a.scores.iter().zip(&c.scores) {
+            prop_assert!((sa.graspability - sc.graspability).abs() < 1e-6,
+                "{} vs {}", sa.graspability, sc.graspability);
+        }
     }
 }
 
@@ -117,7 +131,7 @@ proptest! {
 fn results_do_not_depend_on_the_thread_count() {
     let cloud = terrain(7);
     let mut c = preset("scenario4-realtime").unwrap();
-    c.curvature.radius = 0.05;
+    c.curvature.radius = Some(0.05);
     let pipeline = Pipeline::new(c).unwrap();
     let on = |n: usize| {
         rayon::ThreadPoolBuilder::new()
@@ -172,6 +186,8 @@ fn config_errors_name_the_key() {
 fn flat_ground_is_flagged_and_domes_score() {
     let cloud = terrain(3);
     let mut c = config(true);
+    // The zero-plane threshold and this stage order are method `thesis`'s.
+    c.method = gtd_pipeline::Method::Thesis;
     c.matching.ground_threshold = -0.01;
     let d = run(c, &cloud);
     assert!(d.ground.iter().any(|g| *g));
@@ -199,7 +215,7 @@ fn flat_ground_is_flagged_and_domes_score() {
 fn candidate_scope_gives_the_same_targets_as_the_full_curvature_map() {
     let cloud = terrain(11);
     let mut all = preset("scenario4-prescan").unwrap();
-    all.curvature.radius = 0.05;
+    all.curvature.radius = Some(0.05);
     all.matching.ground_threshold = -1.0;
     let mut near = all.clone();
     near.curvature.scope = gtd_pipeline::CurvatureScope::Candidates;

@@ -33,6 +33,25 @@ pub enum RosError {
         /// What is wrong.
         message: String,
     },
+    /// A PointCloud2 declares more points than the caller's budget.
+    #[error("{what}: PointCloud2 width × height is {declared} points, more than the point budget of {limit}")]
+    OverBudget {
+        /// The message (topic and index).
+        what: String,
+        /// `width × height`.
+        declared: u64,
+        /// The budget.
+        limit: u64,
+    },
+    /// A path that must be a regular file is a FIFO, a device, a directory or a socket (reading
+    /// it could block forever or never end).
+    #[error("`{}`: not a regular file ({kind})", path.display())]
+    NotRegularFile {
+        /// The path.
+        path: PathBuf,
+        /// What it is instead.
+        kind: String,
+    },
     /// An MCAP file is malformed or truncated.
     #[error("`{}`: MCAP{}: {message}", path.display(), context.as_deref().map(|c| format!(" ({c})")).unwrap_or_default())]
     Mcap {

@@ -32,7 +32,7 @@
 //! let path = std::env::temp_dir().join(format!("gtd-ros-doc-{}.mcap", std::process::id()));
 //! let header = Header { stamp: Time { sec: 5, nanosec: 0 }, frame_id: "lidar".into() };
 //! let cloud = graspability_cloud(header, &[GraspabilityPoint {
-//!     position: DVec3::new(1.0, 2.0, 3.0), rgb: [0, 255, 0], graspability: 1.0, ground: false,
+//!     position: DVec3::new(1.0, 2.0, 3.0), rgb: [0, 255, 0], graspability: 1.0, ground: false, interp: false,
 //! }]);
 //! let mut writer = McapWriter::create(&path, RosDistro::Jazzy)?;
 //! writer.write("/points", type_name::POINT_CLOUD2, 5_000_000_000, &cloud)?;
@@ -65,8 +65,8 @@ mod writer;
 
 pub use bag::{is_bag, Bag, BagMessage, Flow, Storage, TimeRange, TopicInfo, MAX_METADATA_BYTES};
 pub use cloud::{
-    curvature_cloud, decode_points, float32_field, graspability_cloud, CurvaturePoint,
-    DecodedCloud, GraspabilityPoint,
+    curvature_cloud, decode_points, decode_points_within, float32_field, graspability_cloud,
+    CurvaturePoint, DecodedCloud, GraspabilityPoint,
 };
 pub use error::RosError;
 pub use markers::{
@@ -85,4 +85,15 @@ pub fn decode_point_cloud_message(m: &BagMessage<'_>) -> Result<DecodedCloud, Ro
     let what = message_name(m.topic, m.index);
     let cloud: msg::PointCloud2 = from_cdr(m.data, &what)?;
     decode_points(&cloud, &what)
+}
+
+/// [`decode_point_cloud_message`] with a point budget (see [`decode_points_within`]): the
+/// PointCloud2's `width × height` is checked before its points are allocated.
+pub fn decode_point_cloud_message_within(
+    m: &BagMessage<'_>,
+    max_points: u64,
+) -> Result<DecodedCloud, RosError> {
+    let what = message_name(m.topic, m.index);
+    let cloud: msg::PointCloud2 = from_cdr(m.data, &what)?;
+    decode_points_within(&cloud, &what, max_points)
 }

@@ -23,6 +23,7 @@ fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
 }
 
 fn read(path: &Path) -> Result<Vec<u8>, RosError> {
+    crate::bag::check_regular_file(path)?;
     std::fs::read(path).map_err(|source| RosError::Io {
         path: path.to_path_buf(),
         source,

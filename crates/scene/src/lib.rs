@@ -3,7 +3,7 @@
 //!
 //! This crate produces the *inputs* of the pipeline. It models the test scenarios of thesis
 //! Sec. 4.2 — scenario 1, the primitive shapes of Sec. 4.2.1 ([`Scene::primitives`], exactly
-//! SPEC's layout), scenario 2, slopes and bumps of Sec. 4.2.2 ([`Scene::slopes`]), and a seeded
+//! docs/METHOD.md's layout), scenario 2, slopes and bumps of Sec. 4.2.2 ([`Scene::slopes`]), and a seeded
 //! field of irregular, steep rocks in the spirit of scenario 4, Sec. 4.2.4 ([`Scene::rocks`]) —
 //! and the two ways the thesis acquires terrain:
 //!
@@ -13,6 +13,10 @@
 //!   (Sec. 3.1.8, e.g. [`gtd_merge::Rig::scar_e`]) would see from a robot pose, rendered with the
 //!   pinhole model of Eq. 2-3 … 2-12 (depth = optical z) and each camera's depth encoding, so
 //!   that [`gtd_merge::merge`] (Eq. 3-1 … 3-4) turns them back into a cloud.
+//!
+//! * **labelled benchmark scenes** — [`labelled_scene`]: seeded rock fields of graded sizes
+//!   on tilted, undulating floors with noise and a misregistered second view, every point
+//!   labelled graspable or not from the geometry (the quality benchmark, `cargo xtask quality`).
 //!
 //! Frames: the world is z up with the ground at `z = 0`; the robot frame is REP-103 and
 //! [`robot_pose`] places it in the world. Metres and radians throughout.
@@ -43,6 +47,7 @@
 
 mod geometry;
 mod implicit;
+mod labelled;
 mod render;
 mod rng;
 mod sampling;
@@ -50,6 +55,9 @@ mod scene;
 mod shapes;
 
 pub use implicit::{Bump, Hills, Rock, MIN_STEP};
+pub use labelled::{
+    labelled_scene, FeatureKind, LabelledFeature, LabelledScene, LabelledSceneSpec, SurfaceLabel,
+};
 pub use render::{render_depth, robot_pose, MAX_RENDER_PIXELS};
 pub use rng::SplitMix64;
 pub use sampling::MAX_SAMPLE_POINTS;
