@@ -1,4 +1,5 @@
-//! `gtd detect`: read a cloud (or a rig's depth images), run the pipeline, write the maps.
+//! `gtd detect`: read a cloud (or a rig's depth images), run the pipeline, write the maps. A
+//! ROS 2 bag input goes to [`crate::bag_cmd`].
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -22,8 +23,9 @@ ground from a local ground surface, bounded interpolation); `thesis` is the thes
 See docs/METHOD.md, section Method gtd.\n\nExample:\n  gtd detect ../shared/data/artificial_rocks.pcd --preset scenario4-prescan -o out/"
 )]
 pub struct DetectArgs {
-    /// Input point cloud (.pcd or .ply). Omit when using --rig/--depth.
-    #[arg(value_name = "CLOUD", required_unless_present = "rig")]
+    /// Input point cloud (.pcd, .ply, .las or .laz) or ROS 2 bag (a folder with metadata.yaml,
+    /// a .mcap or a .db3 file). Omit when using --rig/--depth.
+    #[arg(value_name = "CLOUD|BAG", required_unless_present = "rig")]
     pub cloud: Option<PathBuf>,
     /// Camera rig file (TOML) for depth-image input; needs --depth.
     #[arg(long, requires = "depth", value_name = "RIG.toml")]
@@ -130,6 +132,9 @@ pub struct DetectArgs {
     /// No progress or summary on stderr/stdout.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Options for a bag input.
+    #[command(flatten)]
+    pub bag: crate::bag_cmd::BagArgs,
 }
 
 /// Bytes a tile needs per point of its read box (input and terrain copies, downsampled cloud,
@@ -245,8 +250,41 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
     Ok(c)
 }
 
+/// The pipeline of the effective config, with the `--mask-csv` mask if given; checks
+/// `--png-size` when `--png` is on.
+pub fn build_pipeline(a: &DetectArgs) -> Result<Pipeline, CliError> {
+    let config = effective_config(a)?;
+    if a.png {
+        gtd_report::pictures::check_png_size(a.png_size)
+            .map_err(|e| CliError::Usage(format!("--png-size: {e}")))?;
+    }
+    Ok(match &a.mask_csv {
+        Some(path) => {
+            let text = gtd_io::read_regular_text(path).map_err(CliError::io)?;
+            let mask = gtd_mask::GripperMask::from_voxel_csv(&text, config.gripper.h_add)
+                .map_err(|e| CliError::file(path, e))?;
+            Pipeline::with_mask(config, mask)?
+        }
+        None => Pipeline::new(config)?,
+    })
+}
+
+/// The warning about a terrain frame on weak evidence, if the detection has one.
+pub fn frame_warning(d: &Detection) -> Option<String> {
+    let diag = &d.frame_diagnostics;
+    diag.weak_evidence.then(|| {
+        format!(
+            "the terrain frame rests on weak evidence (cloud kind `{}`: {}; tilt {:.1}° from the input z); \
+             if the map looks upside down, pass --cloud-kind world|sensor, --up or --viewpoint",
+            diag.kind.map_or("?", |k| k.name()),
+            diag.kind_reason,
+            diag.tilt_from_input_z_rad.to_degrees()
+        )
+    })
+}
+
 /// The input files of a run (no output may overwrite one).
-fn input_files(a: &DetectArgs) -> Vec<PathBuf> {
+pub(crate) fn input_files(a: &DetectArgs) -> Vec<PathBuf> {
     let mut inputs: Vec<PathBuf> = [&a.cloud, &a.rig, &a.config, &a.mask_csv]
         .into_iter()
         .flatten()
@@ -260,20 +298,11 @@ fn input_files(a: &DetectArgs) -> Vec<PathBuf> {
 
 /// Runs `gtd detect`.
 pub fn run(a: &DetectArgs) -> Result<(), CliError> {
-    let config = effective_config(a)?;
-    if a.png {
-        gtd_report::pictures::check_png_size(a.png_size)
-            .map_err(|e| CliError::Usage(format!("--png-size: {e}")))?;
+    if let Some(path) = a.cloud.as_deref().filter(|p| gtd_ros::is_bag(p)) {
+        return crate::bag_cmd::run(a, path);
     }
-    let pipeline = match &a.mask_csv {
-        Some(path) => {
-            let text = gtd_io::read_regular_text(path).map_err(CliError::io)?;
-            let mask = gtd_mask::GripperMask::from_voxel_csv(&text, config.gripper.h_add)
-                .map_err(|e| CliError::file(path, e))?;
-            Pipeline::with_mask(config, mask)?
-        }
-        None => Pipeline::new(config)?,
-    };
+    a.bag.check_unused()?;
+    let pipeline = build_pipeline(a)?;
     // Refuse a concurrent run into the same folder before doing any work.
     let mut inputs = input_files(a);
     let input_refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
@@ -347,15 +376,7 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
         }
     };
     let mut warnings = Vec::new();
-    let diag = &detection.frame_diagnostics;
-    if diag.weak_evidence {
-        let warning = format!(
-            "the terrain frame rests on weak evidence (cloud kind `{}`: {}; tilt {:.1}° from the input z); \
-             if the map looks upside down, pass --cloud-kind world|sensor, --up or --viewpoint",
-            diag.kind.map_or("?", |k| k.name()),
-            diag.kind_reason,
-            diag.tilt_from_input_z_rad.to_degrees()
-        );
+    if let Some(warning) = frame_warning(&detection) {
         if !a.quiet {
             eprintln!("warning: {warning}");
         }
@@ -364,6 +385,7 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
     progress.set("writing maps");
     let info = RunInfo {
         input_label,
+        input_frame_id: None,
         reader_dropped_non_finite: reader_dropped,
         read_ms,
         frame: a.frame,

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use clap::Args;
 use gtd_node::{Event, Node, NodeOptions};
-use gtd_pipeline::{CloudKindName, Config, Method, OrientationModeName, Pipeline};
+use gtd_pipeline::{CloudKindName, Config, Method, OrientationMode, Pipeline};
 
 use crate::CliError;
 
@@ -73,7 +73,7 @@ pub fn node_config(a: &NodeArgs) -> Result<Config, CliError> {
     }
     if let Some(up) = a.up {
         c.orientation.up = up;
-        c.orientation.mode = OrientationModeName::Up;
+        c.orientation.mode = OrientationMode::UpHint;
     }
     c.validate().map_err(|e| CliError::Usage(e.to_string()))?;
     Ok(c)

@@ -10,6 +10,8 @@
 //!   `binary_big_endian`; the vertex element as typed [`Column`]s, other elements skipped.
 //! - PNG ([`read_depth_png`], [`write_depth_png`], [`write_rgb_png`]): 16-bit grayscale depth,
 //!   8-bit RGB renders.
+//! - LAS 1.0–1.4 and LAZ input ([`read_las`], [`read_las_file`]): f64 coordinates through the
+//!   file's scale and offset.
 //!
 //! Points cross the crate boundary as [`glam::DVec3`] in the file's units (metres for every
 //! cloud of this project). Readers are hostile-input safe: they never panic, validate every
@@ -34,6 +36,7 @@
 mod column;
 mod depth_png;
 mod error;
+mod las;
 mod lzf;
 mod pcd;
 mod ply;
@@ -48,6 +51,9 @@ pub use depth_png::{
     read_depth_png, read_png_dimensions, write_depth_png, write_rgb_png, MAX_IMAGE_PIXELS,
 };
 pub use error::{IoError, WithPath};
+pub use las::{
+    read_las, read_las_file, read_las_file_with, read_las_with, LAS_BATCH_BYTES, LAS_BATCH_POINTS,
+};
 pub use lzf::LzfError;
 pub use pcd::PcdStream;
 pub use pcd::MAX_PCD_UNCOMPRESSED_BYTES;
@@ -274,6 +280,8 @@ pub fn read_cloud_with(bytes: &[u8], limits: &ReadLimits) -> Result<PointCloud, 
         ply::read_ply_cloud_with(bytes, limits)
     } else if pcd::looks_like_pcd(bytes) {
         pcd::read_pcd_with(bytes, limits)
+    } else if las::looks_like_las(bytes) {
+        las::read_las_with(bytes.to_vec(), limits)
     } else {
         Err(IoError::UnknownFormat {
             message: "neither a `ply` magic line nor a PCD header keyword at the start".into(),
@@ -281,7 +289,7 @@ pub fn read_cloud_with(bytes: &[u8], limits: &ReadLimits) -> Result<PointCloud, 
     }
 }
 
-/// Reads a `.pcd` or `.ply` file (by extension, case-insensitive; by content otherwise).
+/// Reads a `.pcd`, `.ply`, `.las` or `.laz` file (by extension, case-insensitive; by content otherwise).
 /// Errors name the file.
 ///
 /// ```rust
@@ -313,6 +321,9 @@ pub fn read_cloud_file_with(path: &Path, limits: &ReadLimits) -> Result<PointClo
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
+    if matches!(extension.as_deref(), Some("las" | "laz")) {
+        return las::read_las_file_with(path, limits);
+    }
     let bytes = read_regular_file(path)?;
     let bytes = strip_bom(&bytes);
     match extension.as_deref() {

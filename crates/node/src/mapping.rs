@@ -50,11 +50,13 @@ pub fn map_points(d: &Detection) -> Vec<GraspabilityPoint> {
     d.scores
         .iter()
         .zip(&d.ground)
-        .map(|(s, &ground)| GraspabilityPoint {
+        .enumerate()
+        .map(|(i, (s, &ground))| GraspabilityPoint {
             position: d.frame.to_input(d.grid.centre(s.index)),
             rgb: gtd_render::graspability_colour(s.graspability, ground),
             graspability: s.graspability as f32,
             ground,
+            interp: d.interpolated.get(i).copied().unwrap_or(false),
         })
         .collect()
 }
@@ -175,6 +177,7 @@ mod tests {
                 rgb: [0; 3],
                 graspability: 0.5,
                 ground: false,
+                interp: false,
             }),
         );
         cloud.point_step = 2;
@@ -201,7 +204,7 @@ mod tests {
         ) {
             let pts: Vec<DVec3> = raw.iter().map(|&(x, y, z)| DVec3::new(x.into(), y.into(), z.into())).collect();
             let gp: Vec<GraspabilityPoint> = pts.iter().map(|&position| GraspabilityPoint {
-                position, rgb: [1, 2, 3], graspability: 1.0, ground: true,
+                position, rgb: [1, 2, 3], graspability: 1.0, ground: true, interp: false,
             }).collect();
             let payload = gtd_ros::to_cdr(&gtd_ros::graspability_cloud(header(), &gp), "in").unwrap();
             let back = decode_cloud(&payload, "in").unwrap();

@@ -53,6 +53,8 @@ pub mod pictures;
 mod precision;
 mod report;
 pub mod rig_file;
+#[cfg(feature = "ros")]
+pub mod ros;
 pub mod shapes;
 
 pub use error::ReportError;

@@ -37,7 +37,7 @@ const TEMP_MARKER: &str = ".gtd-tmp-";
 
 /// Every file name `gtd detect` has ever written into an output folder: removed when a run
 /// does not produce it, also in a folder written before manifests existed.
-pub const KNOWN_OUTPUTS: [&str; 12] = [
+pub const KNOWN_OUTPUTS: [&str; 13] = [
     "graspability_map.ply",
     "graspable_points.csv",
     "report.json",
@@ -50,6 +50,7 @@ pub const KNOWN_OUTPUTS: [&str; 12] = [
     "graspability_oblique.png",
     "curvature_top.png",
     "view.html",
+    "summary.json",
 ];
 
 /// One output file: a name inside the output folder and its bytes.

@@ -202,6 +202,8 @@ pub struct CurvatureReport {
 pub struct RunInfo {
     /// Input description (`file.pcd`, `rig.toml + depth/`, a synthetic scene).
     pub input_label: String,
+    /// The input's coordinate frame id (a ROS message's `header.frame_id`), when known.
+    pub input_frame_id: Option<String>,
     /// Non-finite points the reader dropped before the pipeline saw the cloud.
     pub reader_dropped_non_finite: usize,
     /// Time spent reading the input \[ms\] (reported apart from the stage times).
@@ -221,6 +223,9 @@ pub struct Report {
     pub version: String,
     /// Input description.
     pub input: String,
+    /// The input's coordinate frame id (a ROS `frame_id`), when known; absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_frame_id: Option<String>,
     /// Point counts.
     pub points: PointCounts,
     /// The terrain frame.
@@ -277,6 +282,7 @@ impl Report {
             tool: "gtd".into(),
             version: env!("CARGO_PKG_VERSION").into(),
             input: info.input_label.clone(),
+            input_frame_id: info.input_frame_id.clone(),
             points: PointCounts {
                 read: d.input_points + info.reader_dropped_non_finite,
                 non_finite_dropped: d.dropped_non_finite + info.reader_dropped_non_finite,

@@ -101,6 +101,43 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RosError + '_ {
     }
 }
 
+/// Refuses a path that is not a regular file (a FIFO would block the reader forever, a device
+/// such as `/dev/zero` would never end), before it is opened.
+pub(crate) fn check_regular_file(path: &Path) -> Result<(), RosError> {
+    let meta = std::fs::metadata(path).map_err(io_err(path))?;
+    if meta.is_file() {
+        return Ok(());
+    }
+    let t = meta.file_type();
+    let kind = if t.is_dir() {
+        "directory"
+    } else {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::FileTypeExt;
+            if t.is_fifo() {
+                "FIFO"
+            } else if t.is_char_device() {
+                "character device"
+            } else if t.is_block_device() {
+                "block device"
+            } else if t.is_socket() {
+                "socket"
+            } else {
+                "not a file"
+            }
+        }
+        #[cfg(not(unix))]
+        {
+            "not a file"
+        }
+    };
+    Err(RosError::NotRegularFile {
+        path: path.to_path_buf(),
+        kind: kind.into(),
+    })
+}
+
 fn storage_of(path: &Path) -> Option<Storage> {
     match path
         .extension()
@@ -130,6 +167,7 @@ fn folder_files(dir: &Path) -> Result<Vec<(PathBuf, Storage)>, RosError> {
         path: meta_path.clone(),
         message,
     };
+    check_regular_file(&meta_path)?;
     let len = std::fs::metadata(&meta_path)
         .map_err(io_err(&meta_path))?
         .len();

@@ -30,6 +30,9 @@ pub struct DecodedCloud {
     pub dropped_non_finite: usize,
     /// Field names in declaration order.
     pub fields: Vec<String>,
+    /// Whether any of x, y, z is a `FLOAT32` field (24-bit significand: callers binning
+    /// coordinates finely check the precision against their resolution).
+    pub f32_coordinates: bool,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -106,6 +109,28 @@ fn read(point: &[u8], c: Coord, big_endian: bool) -> f64 {
 /// Decodes the `x y z` of every point of `cloud`. `what` names the message (topic and index)
 /// in errors.
 pub fn decode_points(cloud: &PointCloud2, what: &str) -> Result<DecodedCloud, RosError> {
+    decode_points_within(cloud, what, u64::MAX)
+}
+
+/// [`decode_points`] with a point budget: a cloud whose `width × height` exceeds `max_points`
+/// is refused with [`RosError::OverBudget`] before the point vector is allocated.
+///
+/// ```rust
+/// use gtd_ros::{decode_points_within, graspability_cloud, GraspabilityPoint, RosError};
+/// let p = GraspabilityPoint {
+///     position: glam::DVec3::ZERO, rgb: [0; 3], graspability: 0.0, ground: false, interp: false,
+/// };
+/// let cloud = graspability_cloud(Default::default(), &[p, p, p]);
+/// assert_eq!(decode_points_within(&cloud, "m", 3)?.points.len(), 3);
+/// let err = decode_points_within(&cloud, "m", 2).unwrap_err();
+/// assert!(matches!(err, RosError::OverBudget { declared: 3, limit: 2, .. }), "{err}");
+/// # Ok::<(), RosError>(())
+/// ```
+pub fn decode_points_within(
+    cloud: &PointCloud2,
+    what: &str,
+    max_points: u64,
+) -> Result<DecodedCloud, RosError> {
     let err = |field: &str, message: String| RosError::PointCloud {
         what: what.to_string(),
         field: field.to_string(),
@@ -117,6 +142,13 @@ pub fn decode_points(cloud: &PointCloud2, what: &str) -> Result<DecodedCloud, Ro
         u64::from(cloud.point_step),
         u64::from(cloud.row_step),
     );
+    if w * h > max_points {
+        return Err(RosError::OverBudget {
+            what: what.to_string(),
+            declared: w * h,
+            limit: max_points,
+        });
+    }
     let fields: Vec<String> = cloud.fields.iter().map(|f| f.name.clone()).collect();
     if w * h == 0 {
         return Ok(DecodedCloud {
@@ -183,6 +215,7 @@ pub fn decode_points(cloud: &PointCloud2, what: &str) -> Result<DecodedCloud, Ro
         height: cloud.height,
         dropped_non_finite: dropped,
         fields,
+        f32_coordinates: coords.iter().any(|c| !c.f64),
     })
 }
 
@@ -197,6 +230,8 @@ pub struct GraspabilityPoint {
     pub graspability: f32,
     /// Whether the voxel is ground.
     pub ground: bool,
+    /// Whether the voxel lies on interpolated surface only (method `gtd`).
+    pub interp: bool,
 }
 
 /// One point of the curvature map as written to a PointCloud2.
@@ -264,8 +299,9 @@ fn xyz_bytes(out: &mut Vec<u8>, p: DVec3) {
     }
 }
 
-/// The graspability map as a PointCloud2: fields `x y z rgb graspability` (`FLOAT32`) and
-/// `ground` (`UINT8`, 1 for ground), padded to a 24-byte point.
+/// The graspability map as a PointCloud2: fields `x y z rgb graspability` (`FLOAT32`),
+/// `ground` and `interp` (`UINT8`, 1 for a ground voxel / a voxel on interpolated surface
+/// only), padded to a 24-byte point.
 pub fn graspability_cloud(header: Header, points: &[GraspabilityPoint]) -> PointCloud2<'static> {
     let (fields, _) = layout(&[
         ("x", PointField::FLOAT32),
@@ -274,6 +310,7 @@ pub fn graspability_cloud(header: Header, points: &[GraspabilityPoint]) -> Point
         ("rgb", PointField::FLOAT32),
         ("graspability", PointField::FLOAT32),
         ("ground", PointField::UINT8),
+        ("interp", PointField::UINT8),
     ]);
     const STEP: u32 = 24;
     let mut data = Vec::with_capacity(points.len() * STEP as usize);
@@ -281,7 +318,7 @@ pub fn graspability_cloud(header: Header, points: &[GraspabilityPoint]) -> Point
         xyz_bytes(&mut data, p.position);
         data.extend_from_slice(&packed_rgb(p.rgb));
         data.extend_from_slice(&p.graspability.to_le_bytes());
-        data.extend_from_slice(&[u8::from(p.ground), 0, 0, 0]);
+        data.extend_from_slice(&[u8::from(p.ground), u8::from(p.interp), 0, 0]);
     }
     flat_cloud(header, fields, STEP, points.len(), data)
 }
@@ -500,12 +537,14 @@ mod tests {
                 rgb: [255, 0, 10],
                 graspability: 0.5,
                 ground: false,
+                interp: true,
             },
             GraspabilityPoint {
                 position: DVec3::new(-1.0, 0.0, 0.25),
                 rgb: [0, 0, 0],
                 graspability: 1.0,
                 ground: true,
+                interp: false,
             },
         ];
         let c = graspability_cloud(Header::default(), &pts);
@@ -522,6 +561,9 @@ mod tests {
         assert_eq!(rgb[0].to_bits(), 0xff000a);
         let ground_offset = c.fields[5].offset as usize;
         assert_eq!((c.data[ground_offset], c.data[24 + ground_offset]), (0, 1));
+        assert_eq!(c.fields[6].name, "interp");
+        let interp_offset = c.fields[6].offset as usize;
+        assert_eq!((c.data[interp_offset], c.data[24 + interp_offset]), (1, 0));
         let k = curvature_cloud(
             Header::default(),
             &[CurvaturePoint {
@@ -548,6 +590,7 @@ mod tests {
             let d = decode_points(&c, "m").unwrap();
             prop_assert_eq!(d.points.len(), pts.len());
             prop_assert_eq!(d.dropped_non_finite, 0);
+            prop_assert_eq!(d.f32_coordinates, !f64s);
             for (p, q) in d.points.iter().zip(&pts) {
                 let q = if f64s { DVec3::from_array(*q) } else { DVec3::new(q[0] as f32 as f64, q[1] as f32 as f64, q[2] as f32 as f64) };
                 prop_assert_eq!(*p, q);

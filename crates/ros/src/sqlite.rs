@@ -16,12 +16,7 @@ fn sql_err(path: &Path) -> impl Fn(rusqlite::Error) -> RosError + '_ {
 }
 
 fn open(path: &Path) -> Result<Connection, RosError> {
-    if !path.is_file() {
-        return Err(RosError::Sqlite {
-            path: path.to_path_buf(),
-            message: "no such file".into(),
-        });
-    }
+    crate::bag::check_regular_file(path)?;
     Connection::open_with_flags(
         path,
         OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,

@@ -49,7 +49,7 @@ fn clouds(bag: &Bag, topic: &str, range: TimeRange) -> Vec<(u64, DecodedCloud)> 
 #[test]
 fn both_storages_and_bare_files_give_the_same_three_clouds() {
     let expected = pcd_points();
-    assert_eq!(expected.len(), 256);
+    assert_eq!(expected.len(), 1600);
     for path in [
         fixture("bag_mcap"),
         fixture("bag_sqlite"),
@@ -77,7 +77,7 @@ fn both_storages_and_bare_files_give_the_same_three_clouds() {
             );
         }
         assert!(got[0].1.fields.contains(&"intensity".to_string()));
-        assert_eq!((got[1].1.width, got[1].1.height), (16, 16));
+        assert_eq!((got[1].1.width, got[1].1.height), (16, 100));
         assert_eq!(got[2].1.dropped_non_finite, 2);
     }
 }
@@ -275,4 +275,65 @@ fn mcap_parser_panic_found_by_the_fuzzer_is_an_error() {
             assert!(matches!(e, RosError::Mcap { .. }), "{e}");
         }
     }
+}
+
+#[test]
+fn storage_paths_that_are_not_regular_files_are_refused() {
+    for (storage, name) in [("mcap", "data.mcap"), ("sqlite3", "data.db3")] {
+        let dir = temp(&format!("nonregular-{storage}"));
+        std::fs::create_dir_all(dir.join(name)).unwrap();
+        std::fs::write(
+            dir.join("metadata.yaml"),
+            format!("rosbag2_bagfile_information:\n  storage_identifier: {storage}\n  relative_file_paths:\n  - {name}\n"),
+        )
+        .unwrap();
+        let e = Bag::open(&dir).unwrap_err();
+        assert!(
+            matches!(&e, RosError::NotRegularFile { path, kind } if path.ends_with(name) && kind == "directory"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
+    #[cfg(unix)]
+    {
+        // A device would never end.
+        let bag_dir = temp("nonregular-meta-bag");
+        std::os::unix::fs::symlink("/dev/zero", bag_dir.join("metadata.yaml")).unwrap();
+        let e = Bag::open(&bag_dir).unwrap_err();
+        assert!(
+            matches!(&e, RosError::NotRegularFile { kind, .. } if kind == "character device"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&bag_dir).ok();
+    }
+}
+
+#[test]
+fn point_budget_is_checked_before_decoding() {
+    let bag = Bag::open(&fixture("bag_mcap")).unwrap();
+    let topic = bag
+        .pick_topic(None, type_name::POINT_CLOUD2)
+        .unwrap()
+        .name
+        .clone();
+    let mut seen = 0;
+    bag.for_each_message(&topic, TimeRange::default(), |m| {
+        let full = decode_point_cloud_message(&m)?;
+        // Message 2 declares two NaN points on top of the 1600: the budget counts declared ones.
+        let declared = u64::from(full.width) * u64::from(full.height);
+        assert_eq!(declared, (full.points.len() + full.dropped_non_finite) as u64);
+        let fits = gtd_ros::decode_point_cloud_message_within(&m, declared)?;
+        assert_eq!(fits, full);
+        let e = gtd_ros::decode_point_cloud_message_within(&m, declared - 1).unwrap_err();
+        let index = m.index;
+        assert!(
+            matches!(&e, RosError::OverBudget { what, declared: d, limit }
+                if *d == declared && *limit == declared - 1 && what.ends_with(&format!("message {index}"))),
+            "{e}"
+        );
+        seen += 1;
+        Ok::<_, RosError>(Flow::Continue)
+    })
+    .unwrap();
+    assert_eq!(seen, 3);
 }

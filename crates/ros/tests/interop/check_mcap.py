@@ -17,7 +17,10 @@ TYPES = {
     '/gtd/targets': 'visualization_msgs/msg/MarkerArray',
     '/gtd/target_poses': 'geometry_msgs/msg/PoseArray',
     '/tf': 'tf2_msgs/msg/TFMessage',
+    '/gtd/curvature_map': 'sensor_msgs/msg/PointCloud2',
 }
+# Topics every run writes (the curvature map only with --curvature-topic).
+REQUIRED = ['/gtd/graspability_map', '/gtd/targets', '/gtd/target_poses', '/tf']
 
 
 def main(mcap_path, summary_path):
@@ -52,7 +55,8 @@ def main(mcap_path, summary_path):
                       (e['stamp']['sec'], e['stamp']['nanosec']), f'{topic} {k} stamp')
             if topic == '/gtd/graspability_map':
                 names = [fl.name for fl in ros.fields]
-                check(names == ['x', 'y', 'z', 'rgb', 'graspability', 'ground'], f'map fields {names}')
+                check(names == ['x', 'y', 'z', 'rgb', 'graspability', 'ground', 'interp'],
+                      f'map fields {names}')
                 check(ros.width * ros.height == e['pivots'], f'map {k} count')
                 off = names.index('graspability')
                 g = [struct.unpack_from('<f', bytes(ros.data), i * ros.point_step + ros.fields[off].offset)[0]
@@ -62,20 +66,36 @@ def main(mcap_path, summary_path):
                 ground = [bytes(ros.data)[i * ros.point_step + goff] for i in range(ros.width)]
                 graspable = sum(v >= summary['threshold'] and not gr for v, gr in zip(g, ground))
                 check(graspable == e['graspable'], f'map {k}: {graspable} graspable, {e["graspable"]} expected')
+                ioff = ros.fields[names.index('interp')].offset
+                interp = [bytes(ros.data)[i * ros.point_step + ioff] for i in range(ros.width)]
+                check(all(v in (0, 1) for v in interp), f'map {k} interp flags')
             elif topic == '/gtd/targets':
                 check(len(ros.markers) == 1 + 3 * e['targets'], f'markers {k} count')
                 check(ros.markers[0].action == 3, 'first marker DELETEALL')
                 kinds = [m.type for m in ros.markers[1:4]]
                 check(e['targets'] == 0 or kinds == [2, 0, 9], f'marker kinds {kinds}')
                 check(all(m.text.startswith('#') for m in ros.markers[3::3]), 'rank texts')
+                # The arrow (the second marker of a target) ends at the pose position.
+                for t in range(e['targets']):
+                    arrow, pose_marker = ros.markers[2 + 3 * t], ros.markers[1 + 3 * t]
+                    end, p = arrow.points[1], pose_marker.pose.position
+                    check(abs(end.x - p.x) + abs(end.y - p.y) + abs(end.z - p.z) < 1e-9,
+                          f'markers {k} target {t} arrow end')
             elif topic == '/gtd/target_poses':
                 check(len(ros.poses) == e['targets'], f'poses {k} count')
+                for p in ros.poses:
+                    q = p.orientation
+                    check(abs(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2 - 1) < 1e-9, 'pose unit quaternion')
+            elif topic == '/gtd/curvature_map':
+                names = [fl.name for fl in ros.fields]
+                check(names == ['x', 'y', 'z', 'rgb', 'k1', 'k2'], f'curvature fields {names}')
             elif topic == '/tf':
                 check(ros.transforms[0].child_frame_id == 'gtd_terrain', 'tf child frame')
                 q = ros.transforms[0].transform.rotation
                 check(abs(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2 - 1) < 1e-9, 'tf unit quaternion')
-    for topic in TYPES:
+    for topic in REQUIRED:
         check(counts[topic] == len(entries), f'{topic}: {counts[topic]} messages, {len(entries)} expected')
+    check(counts['/gtd/curvature_map'] in (0, len(entries)), 'curvature map on every message or none')
     for f in failures:
         print('FAILED:', f)
     print(f'ros-interop: {checks - len(failures)} passed, {len(failures)} failed')

@@ -1,0 +1,284 @@
+//! LAS 1.0–1.4 and LAZ (LASzip-compressed LAS) input through the `las` crate: coordinates as
+//! f64 through each file's scale and offset (`x = X·scale_x + offset_x`).
+//!
+//! Hostile files: before the `las` crate sees the bytes, the fixed public header is parsed
+//! (bounded) and the point count it declares is checked against [`ReadLimits`]; an uncompressed
+//! file must hold `count × record length` bytes after the point data offset, and an extended
+//! VLR must fit in the file (the `las` crate would allocate its declared 64-bit length). Points
+//! are then decoded in batches of at most [`LAS_BATCH_POINTS`] (and at most
+//! [`LAS_BATCH_BYTES`] of records), so a LAZ header that claims more points than the file holds
+//! fails at the end of the data instead of allocating its claim.
+
+use std::io::Cursor;
+use std::path::Path;
+
+use glam::DVec3;
+
+use crate::{IoError, PointCloud, ReadLimits, WithPath};
+
+/// Most points decoded per batch.
+pub const LAS_BATCH_POINTS: u64 = 1 << 16;
+/// Most record bytes decoded per batch (records may be up to 64 KiB long).
+pub const LAS_BATCH_BYTES: u64 = 1 << 22;
+
+/// Size of an extended VLR header (reserved, user id, record id, length, description).
+const EVLR_HEADER_BYTES: u64 = 60;
+/// Offset of the 64-bit record length inside an extended VLR header.
+const EVLR_LENGTH_OFFSET: u64 = 20;
+
+fn las_err(e: impl std::fmt::Display) -> IoError {
+    IoError::Las {
+        message: e.to_string(),
+    }
+}
+
+/// Whether `bytes` start with the LAS file signature `LASF` (LAS and LAZ alike).
+pub(crate) fn looks_like_las(bytes: &[u8]) -> bool {
+    bytes.starts_with(b"LASF")
+}
+
+/// Checks what the fixed public header declares against the limits and the bytes present.
+fn check_header(bytes: &[u8], limits: &ReadLimits) -> Result<(), IoError> {
+    let raw =
+        las::raw::Header::read_from(bytes).map_err(|e| las_err(format!("public header: {e}")))?;
+    let legacy = u64::from(raw.number_of_point_records);
+    let declared = raw
+        .large_file
+        .map_or(legacy, |l| l.number_of_point_records.max(legacy));
+    limits.check_points("LAS point records", declared)?;
+    let len = bytes.len() as u64;
+    let compressed = raw.point_data_record_format & 0x80 != 0;
+    if !compressed {
+        let record = u64::from(raw.point_data_record_length);
+        let offset = u64::from(raw.offset_to_point_data);
+        let needed = declared
+            .checked_mul(record)
+            .and_then(|n| n.checked_add(offset));
+        if !needed.is_some_and(|n| n <= len) {
+            return Err(las_err(format!(
+                "the header declares {declared} points of {record} bytes at offset {offset}, \
+                 but the file has {len} bytes"
+            )));
+        }
+    }
+    if let Some(evlr) = raw
+        .evlr
+        .filter(|e| e.start_of_first_evlr > 0 && e.number_of_evlrs > 0)
+    {
+        let start = evlr.start_of_first_evlr;
+        let record_len = start
+            .checked_add(EVLR_LENGTH_OFFSET)
+            .and_then(|a| Some((a, a.checked_add(8)?)))
+            .and_then(|(a, b)| bytes.get(usize::try_from(a).ok()?..usize::try_from(b).ok()?))
+            .and_then(|b| <[u8; 8]>::try_from(b).ok())
+            .map(u64::from_le_bytes);
+        let end = record_len.and_then(|r| start.checked_add(EVLR_HEADER_BYTES)?.checked_add(r));
+        if !end.is_some_and(|e| e <= len) {
+            return Err(las_err(format!(
+                "the extended VLR at byte {start} does not fit in the file's {len} bytes"
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn read_from(mut reader: las::Reader, limits: &ReadLimits) -> Result<PointCloud, IoError> {
+    let header = reader.header().clone();
+    let declared = header.number_of_points();
+    limits.check_points("LAS point records", declared)?;
+    let record_len = u64::from(header.point_format().len()).max(1);
+    let batch_points = (LAS_BATCH_BYTES / record_len).clamp(1, LAS_BATCH_POINTS);
+    let mut points = Vec::new();
+    let mut intensity = Vec::new();
+    let mut classification = Vec::new();
+    let mut dropped = 0usize;
+    let mut batch = las::PointDataBuilder::new().for_header(&header).build();
+    let mut read = 0u64;
+    while read < declared {
+        let want = (declared - read).min(batch_points);
+        let n = reader.fill_points(want, &mut batch).map_err(|e| {
+            las_err(format!(
+                "point {read} of the {declared} the header declares: {e}"
+            ))
+        })?;
+        if n == 0 {
+            return Err(las_err(format!(
+                "the data ends after {read} of the {declared} points the header declares"
+            )));
+        }
+        read += n;
+        for point in batch.points() {
+            let p = point.map_err(|e| las_err(format!("point near {read}: {e}")))?;
+            let v = DVec3::new(p.x, p.y, p.z);
+            if v.is_finite() {
+                points.push(v);
+                intensity.push(f64::from(p.intensity));
+                classification.push(f64::from(u8::from(p.classification)));
+            } else {
+                dropped += 1;
+            }
+        }
+    }
+    let width = u32::try_from(points.len()).unwrap_or(u32::MAX);
+    Ok(PointCloud {
+        points,
+        width,
+        height: 1,
+        viewpoint: None,
+        dropped_non_finite: dropped,
+        fields: ["x", "y", "z", "intensity", "classification"]
+            .map(String::from)
+            .to_vec(),
+        extra: vec![
+            ("intensity".into(), intensity),
+            ("classification".into(), classification),
+        ],
+        // Integers through an f64 scale and offset.
+        f32_coordinates: false,
+    })
+}
+
+/// Reads a LAS or LAZ file held in memory.
+///
+/// ```rust
+/// let err = gtd_io::read_las(b"LASF but not a header".to_vec()).unwrap_err();
+/// assert!(err.to_string().starts_with("LAS"), "{err}");
+/// ```
+pub fn read_las(bytes: Vec<u8>) -> Result<PointCloud, IoError> {
+    read_las_with(bytes, &ReadLimits::default())
+}
+
+/// [`read_las`] with explicit limits: the point count the header declares is checked against
+/// `limits.max_points` before anything is decoded.
+///
+/// # Errors
+/// [`IoError::OverBudget`] when the header declares too many points, [`IoError::Las`] for a
+/// malformed or truncated file.
+pub fn read_las_with(bytes: Vec<u8>, limits: &ReadLimits) -> Result<PointCloud, IoError> {
+    check_header(&bytes, limits)?;
+    read_from(
+        las::Reader::new(Cursor::new(bytes)).map_err(las_err)?,
+        limits,
+    )
+}
+
+/// Reads a `.las` or `.laz` file (refusing non-regular files); errors name the file.
+pub fn read_las_file(path: &Path) -> Result<PointCloud, IoError> {
+    read_las_file_with(path, &ReadLimits::default())
+}
+
+/// [`read_las_file`] with explicit limits.
+///
+/// # Errors
+/// [`IoError::NotRegularFile`], [`IoError::OverBudget`] or [`IoError::Las`], naming the file.
+pub fn read_las_file_with(path: &Path, limits: &ReadLimits) -> Result<PointCloud, IoError> {
+    let bytes = crate::read_regular_file(path)?;
+    read_las_with(bytes, limits).with_path(path)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use proptest::prelude::*;
+
+    fn write(points: &[[i32; 3]], scale: f64, offset: f64, laz: bool) -> Vec<u8> {
+        let mut builder = las::Builder::from((1, 4));
+        builder.point_format = las::point::Format::new(0).unwrap();
+        builder.point_format.is_compressed = laz;
+        builder.transforms = las::Vector {
+            x: las::Transform { scale, offset },
+            y: las::Transform {
+                scale,
+                offset: -offset,
+            },
+            z: las::Transform { scale, offset: 0.0 },
+        };
+        let header = builder.into_header().unwrap();
+        let mut w = las::Writer::new(Cursor::new(Vec::new()), header).unwrap();
+        for p in points {
+            w.write_point(las::Point {
+                x: f64::from(p[0]) * scale + offset,
+                y: f64::from(p[1]) * scale - offset,
+                z: f64::from(p[2]) * scale,
+                intensity: 7,
+                ..Default::default()
+            })
+            .unwrap();
+        }
+        w.into_inner().unwrap().into_inner()
+    }
+
+    #[test]
+    fn truncated_and_junk_files_are_errors() {
+        let bytes = write(&[[1, 2, 3], [4, 5, 6]], 0.001, 10.0, false);
+        let short = bytes[..bytes.len() - 10].to_vec();
+        let e = read_las(short).unwrap_err();
+        assert!(matches!(e, IoError::Las { .. }), "{e}");
+        assert!(read_las(b"LASF".to_vec()).is_err());
+        assert!(looks_like_las(&bytes) && !looks_like_las(b"ply\n"));
+    }
+
+    #[test]
+    fn point_budget_and_declared_sizes_are_checked_before_decoding() {
+        for laz in [false, true] {
+            let bytes = write(&[[1, 2, 3], [4, 5, 6], [7, 8, 9]], 0.001, 0.0, laz);
+            let three = ReadLimits { max_points: 3 };
+            assert_eq!(read_las_with(bytes.clone(), &three).unwrap().len(), 3);
+            let two = ReadLimits { max_points: 2 };
+            let e = read_las_with(bytes, &two).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    IoError::OverBudget {
+                        declared: 3,
+                        limit: 2,
+                        ..
+                    }
+                ),
+                "{e}"
+            );
+        }
+        // An uncompressed header claiming a million points in a small file.
+        let mut bytes = write(&[[1, 2, 3]], 0.001, 0.0, false);
+        // Legacy point count at byte 107 and the 1.4 count at byte 247.
+        bytes[107..111].copy_from_slice(&1_000_000u32.to_le_bytes());
+        bytes[247..255].copy_from_slice(&1_000_000u64.to_le_bytes());
+        let e = read_las(bytes).unwrap_err().to_string();
+        assert!(e.contains("declares 1000000 points"), "{e}");
+    }
+
+    #[test]
+    fn an_extended_vlr_longer_than_the_file_is_refused() {
+        let mut bytes = write(&[[1, 2, 3]], 0.001, 0.0, false);
+        let len = bytes.len() as u64;
+        // LAS 1.4: start of first EVLR at byte 235, number of EVLRs at 243.
+        bytes[235..243].copy_from_slice(&len.to_le_bytes());
+        bytes[243..247].copy_from_slice(&1u32.to_le_bytes());
+        let mut evlr = vec![0u8; 60];
+        evlr[20..28].copy_from_slice(&u64::MAX.to_le_bytes());
+        bytes.extend_from_slice(&evlr);
+        let e = read_las(bytes).unwrap_err().to_string();
+        assert!(e.contains("extended VLR"), "{e}");
+    }
+
+    proptest! {
+        /// LAS and LAZ give the points through scale and offset, in file order.
+        #[test]
+        fn coordinates_through_scale_and_offset(
+            raw in proptest::collection::vec(proptest::array::uniform3(-100_000i32..100_000), 1..50),
+            laz: bool, offset in -1000.0f64..1000.0,
+        ) {
+            let scale = 0.001;
+            let cloud = read_las(write(&raw, scale, offset, laz)).unwrap();
+            prop_assert_eq!(cloud.points.len(), raw.len());
+            for (p, r) in cloud.points.iter().zip(&raw) {
+                // The writer rounds (x - offset) / scale to an integer; the reader inverts it.
+                prop_assert!((p.x - (f64::from(r[0]) * scale + offset)).abs() < 1e-9);
+                prop_assert!((p.y - (f64::from(r[1]) * scale - offset)).abs() < 1e-9);
+                prop_assert!((p.z - f64::from(r[2]) * scale).abs() < 1e-9);
+            }
+            prop_assert_eq!(cloud.extra("intensity").unwrap()[0], 7.0);
+        }
+    }
+}
