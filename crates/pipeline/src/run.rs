@@ -598,16 +598,8 @@ impl Pipeline {
             min_neighbors: c.curvature.min_neighbors,
             k_min: c.curvature.k_min,
         };
-        let pivots: Vec<DVec3> = d.scores.iter().map(|s| d.grid.centre(s.index)).collect();
-        let gp: Vec<f64> = d.scores.iter().map(|s| s.graspability).collect();
+        let (pivots, gp, excluded) = target_inputs(d);
         let threshold = c.matching.graspability_threshold;
-        // Ground and interpolated-only voxels never become targets.
-        let excluded: Vec<bool> = d
-            .ground
-            .iter()
-            .zip(&d.interpolated)
-            .map(|(&g, &i)| g || i)
-            .collect();
         let distance = c.curvature.peak_distance.unwrap_or(1.5 * cs);
         let evaluate_at = |queries: Vec<usize>| {
             let at = gtd_convex::compute_curvature_at(&d.surface_cloud, &queries, &params)?;
@@ -671,15 +663,8 @@ impl Pipeline {
     /// from tiles (docs/METHOD.md "Tiles").
     pub(crate) fn cluster(&self, d: &mut Detection) -> Result<(), PipelineError> {
         let c = &self.config;
-        let pivots: Vec<DVec3> = d.scores.iter().map(|s| d.grid.centre(s.index)).collect();
-        let gp: Vec<f64> = d.scores.iter().map(|s| s.graspability).collect();
+        let (pivots, gp, excluded) = target_inputs(d);
         let threshold = c.matching.graspability_threshold;
-        let excluded: Vec<bool> = d
-            .ground
-            .iter()
-            .zip(&d.interpolated)
-            .map(|(&g, &i)| g || i)
-            .collect();
         let candidates: Vec<usize> = match c.curvature.criterion {
             Criterion::Combined => d.combined.clone(),
             Criterion::Graspability => (0..gp.len())
@@ -732,4 +717,18 @@ impl Pipeline {
             .collect();
         Ok(())
     }
+}
+
+/// The pivots' centres, their G_P and which of them can never be targets (ground or
+/// interpolated-only), as the curvature and clustering stages read them.
+fn target_inputs(d: &Detection) -> (Vec<DVec3>, Vec<f64>, Vec<bool>) {
+    let pivots = d.scores.iter().map(|s| d.grid.centre(s.index)).collect();
+    let gp = d.scores.iter().map(|s| s.graspability).collect();
+    let excluded = d
+        .ground
+        .iter()
+        .zip(&d.interpolated)
+        .map(|(&g, &i)| g || i)
+        .collect();
+    (pivots, gp, excluded)
 }
