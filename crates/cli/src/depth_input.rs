@@ -35,32 +35,27 @@ pub fn load(
         let path = depth_dir.join(name);
         let bytes = gtd_io::read_regular_file(&path).map_err(CliError::io)?;
         let intr = &cam.camera.intrinsics;
+        // The header's size is checked before decoding (bounded allocation), the decoded one after.
+        let check_size = |w: u32, h: u32| {
+            if (w, h) == (intr.width, intr.height) {
+                Ok(())
+            } else {
+                Err(CliError::file(
+                    &path,
+                    format!(
+                        "image is {w}x{h} but camera `{}` in {} is {}x{}",
+                        cam.name,
+                        rig_path.display(),
+                        intr.width,
+                        intr.height
+                    ),
+                ))
+            }
+        };
         let (w, h) = gtd_io::read_png_dimensions(&bytes).map_err(|e| CliError::file(&path, e))?;
-        if (w, h) != (intr.width, intr.height) {
-            return Err(CliError::file(
-                &path,
-                format!(
-                    "image is {w}x{h} but camera `{}` in {} is {}x{}",
-                    cam.name,
-                    rig_path.display(),
-                    intr.width,
-                    intr.height
-                ),
-            ));
-        }
+        check_size(w, h)?;
         let (w, h, data) = gtd_io::read_depth_png(&bytes).map_err(|e| CliError::file(&path, e))?;
-        if (w, h) != (intr.width, intr.height) {
-            return Err(CliError::file(
-                &path,
-                format!(
-                    "image is {w}x{h} but camera `{}` in {} is {}x{}",
-                    cam.name,
-                    rig_path.display(),
-                    intr.width,
-                    intr.height
-                ),
-            ));
-        }
+        check_size(w, h)?;
         images.push(DepthImage::new(w, h, data).map_err(|e| CliError::file(&path, e))?);
         paths.push(path);
     }

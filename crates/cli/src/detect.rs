@@ -186,20 +186,25 @@ fn halo_of(pipeline: &Pipeline, text: &str) -> Result<f64, CliError> {
     }
 }
 
+/// The config before command-line options: `--preset` (or the config file's `preset` key),
+/// then the config file's keys; the defaults when neither is given.
+pub fn base_config(config: Option<&Path>, preset: Option<&str>) -> Result<Config, CliError> {
+    match (config, preset) {
+        (Some(path), preset) => {
+            let text = gtd_io::read_regular_text(path).map_err(CliError::io)?;
+            Config::from_toml_with_preset(&text, preset).map_err(|e| CliError::file(path, e))
+        }
+        (None, Some(p)) => {
+            gtd_pipeline::preset(p).map_err(|e| CliError::Usage(format!("--preset: {e}")))
+        }
+        (None, None) => Ok(Config::default()),
+    }
+}
+
 /// Builds the effective config: the preset (`--preset`, or the config file's `preset` key),
 /// then the config file's keys, then the command-line options.
 pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
-    let mut c = match (&a.config, &a.preset) {
-        (Some(path), preset) => {
-            let text = gtd_io::read_regular_text(path).map_err(CliError::io)?;
-            Config::from_toml_with_preset(&text, preset.as_deref())
-                .map_err(|e| CliError::file(path, e))?
-        }
-        (None, Some(p)) => {
-            gtd_pipeline::preset(p).map_err(|e| CliError::Usage(format!("--preset: {e}")))?
-        }
-        (None, None) => Config::default(),
-    };
+    let mut c = base_config(a.config.as_deref(), a.preset.as_deref())?;
     if let Some(g) = &a.gripper {
         c.gripper.preset = g.clone();
         c.gripper.params = None;

@@ -54,17 +54,7 @@ pub struct NodeArgs {
 
 /// The config of `gtd node`: preset, then config file, then options (as `gtd detect`).
 pub fn node_config(a: &NodeArgs) -> Result<Config, CliError> {
-    let mut c = match (&a.config, &a.preset) {
-        (Some(path), preset) => {
-            let text = gtd_io::read_regular_text(path).map_err(CliError::io)?;
-            Config::from_toml_with_preset(&text, preset.as_deref())
-                .map_err(|e| CliError::file(path, e))?
-        }
-        (None, Some(p)) => {
-            gtd_pipeline::preset(p).map_err(|e| CliError::Usage(format!("--preset: {e}")))?
-        }
-        (None, None) => Config::default(),
-    };
+    let mut c = crate::detect::base_config(a.config.as_deref(), a.preset.as_deref())?;
     if let Some(m) = a.method {
         c.method = m;
     }

@@ -4,18 +4,12 @@
 //! moved copy of `artificial_rocks.pcd` gives the same map.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::PathBuf;
-
 use glam::{DMat3, DQuat, DVec3};
 use gtd_pipeline::{preset, Detection, Method, Pipeline};
 use gtd_plane::{terrain_frame_gtd, CloudKind, GtdFramePolicy};
 
 fn read(name: &str) -> Vec<DVec3> {
-    let dir = std::env::var_os("GTD_DATA_DIR").map_or_else(
-        || PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data")),
-        PathBuf::from,
-    );
-    let path = dir.join(name);
+    let path = gtd_test_support::data_file(name);
     gtd_io::read_cloud_file(&path)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
         .points

@@ -3,17 +3,11 @@
 //! equals the untiled run in the same map context voxel for voxel and target for target.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::PathBuf;
-
 use glam::DVec3;
 use gtd_pipeline::{preset, Detection, MapContext, Method, Pipeline, TilePlan};
 
 fn read(name: &str) -> Vec<DVec3> {
-    let dir = std::env::var_os("GTD_DATA_DIR").map_or_else(
-        || PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data")),
-        PathBuf::from,
-    );
-    let path = dir.join(name);
+    let path = gtd_test_support::data_file(name);
     gtd_io::read_cloud_file(&path)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
         .points
