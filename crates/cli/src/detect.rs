@@ -137,10 +137,8 @@ pub struct DetectArgs {
     pub bag: crate::bag_cmd::BagArgs,
 }
 
-/// Bytes a tile needs per point of its read box (input and terrain copies, downsampled cloud,
-/// grasp score and pose per pivot, curvature per point, search grids): an estimate, measured
-/// against VmHWM on the synthetic fields (docs/METHOD.md "Tiles").
-pub const TILE_BYTES_PER_POINT: u64 = 400;
+/// Bytes a tile needs per point of its read box (gtd-tiles' estimate, docs/METHOD.md "Tiles").
+pub const TILE_BYTES_PER_POINT: u64 = gtd_tiles::TILE_BYTES_PER_POINT;
 
 /// Parses `--max-memory`: a byte count with an optional K, M or G suffix (powers of 1024).
 pub fn parse_bytes(text: &str) -> Result<u64, CliError> {
@@ -274,19 +272,7 @@ pub fn build_pipeline(a: &DetectArgs) -> Result<Pipeline, CliError> {
     })
 }
 
-/// The warning about a terrain frame on weak evidence, if the detection has one.
-pub fn frame_warning(d: &Detection) -> Option<String> {
-    let diag = &d.frame_diagnostics;
-    diag.weak_evidence.then(|| {
-        format!(
-            "the terrain frame rests on weak evidence (cloud kind `{}`: {}; tilt {:.1}° from the input z); \
-             if the map looks upside down, pass --cloud-kind world|sensor, --up or --viewpoint",
-            diag.kind.map_or("?", |k| k.name()),
-            diag.kind_reason,
-            diag.tilt_from_input_z_rad.to_degrees()
-        )
-    })
-}
+pub use gtd_report::frame_warning;
 
 /// The input files of a run (no output may overwrite one).
 pub(crate) fn input_files(a: &DetectArgs) -> Vec<PathBuf> {

@@ -65,6 +65,6 @@ pub use maps::{
 pub use output::{Artifact, CommitMode, OutputDir, OutputSet};
 pub use precision::{check_f32_precision, PrecisionError};
 pub use report::{
-    CurvatureReport, FrameReport, GridReport, MapFrame, MaskReport, PointCounts, Report,
-    RotationColumns, RunInfo,
+    frame_warning, CurvatureReport, FrameReport, GridReport, MapFrame, MaskReport, PointCounts,
+    Report, RotationColumns, RunInfo,
 };

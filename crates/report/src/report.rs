@@ -389,3 +389,18 @@ pub(crate) fn json_bytes<T: Serialize>(value: &T) -> Vec<u8> {
     s.push('\n');
     s.into_bytes()
 }
+
+/// The warning about a terrain frame on weak evidence, if the detection has one (printed by
+/// `gtd detect` and listed in `report.json`'s warnings).
+pub fn frame_warning(d: &gtd_pipeline::Detection) -> Option<String> {
+    let diag = &d.frame_diagnostics;
+    diag.weak_evidence.then(|| {
+        format!(
+            "the terrain frame rests on weak evidence (cloud kind `{}`: {}; tilt {:.1}° from the input z); \
+             if the map looks upside down, pass --cloud-kind world|sensor, --up or --viewpoint",
+            diag.kind.map_or("?", |k| k.name()),
+            diag.kind_reason,
+            diag.tilt_from_input_z_rad.to_degrees()
+        )
+    })
+}
