@@ -70,6 +70,7 @@ mod convert;
 mod detect;
 pub mod overrides;
 mod stages;
+mod tiles;
 
 use pyo3::prelude::*;
 
@@ -95,5 +96,9 @@ fn gtd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(stages::gripper_mask, m)?)?;
     m.add_function(wrap_pyfunction!(stages::match_, m)?)?;
     m.add_function(wrap_pyfunction!(stages::curvature, m)?)?;
+    // `gtd.tiles` (python/gtd/tiles.py) runs on these.
+    m.add_class::<tiles::TiledMap>()?;
+    m.add_function(wrap_pyfunction!(tiles::_tiles_open, m)?)?;
+    m.add_function(wrap_pyfunction!(tiles::_tiles_run, m)?)?;
     Ok(())
 }
