@@ -246,8 +246,8 @@ pub(crate) fn _tiles_run(
     let job = job.to_vec();
     py.detach(|| {
         let job = TileJob::decode(&job).map_err(tiles_error)?;
-        let outcome = gtd_tiles::run_job_tile(&job, tile_of(tile), &spill, &result)
-            .map_err(tiles_error)?;
+        let outcome =
+            gtd_tiles::run_job_tile(&job, tile_of(tile), &spill, &result).map_err(tiles_error)?;
         Ok(match outcome {
             gtd_tiles::TileOutcome::Reused => "reused",
             gtd_tiles::TileOutcome::Computed => "computed",

@@ -20,6 +20,8 @@ def test_stubs_name_every_public_name_and_nothing_else():
     tree = stub_tree()
     names = {n.name for n in tree.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
     names |= {n.target.id for n in tree.body if isinstance(n, ast.AnnAssign)}
+    # Submodules (`from . import tiles as tiles`).
+    names |= {a.asname or a.name for n in tree.body if isinstance(n, ast.ImportFrom) and n.level == 1 for a in n.names}
     public = {n for n in dir(gtd) if not n.startswith("_") and n != "gtd"} | {"__version__"}
     assert names - ALIASES == public
     for cls in CLASSES:

@@ -11,6 +11,9 @@ from typing import Any, Final, Optional, Union
 import numpy as np
 import numpy.typing as npt
 
+# Maps larger than memory, tile by tile on an engine (Dask, an Executor): gtd.tiles.detect.
+from . import tiles as tiles
+
 __version__: Final[str]
 PRESETS: Final[list[str]]
 """Parameter presets of thesis Tab. 2-1 (``scenario1`` … ``scenario4-realtime``)."""
