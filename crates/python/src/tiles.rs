@@ -170,6 +170,7 @@ impl TiledMap {
     /// Stitches the results in `work_dir` and commits the outputs of `gtd detect --tile` into
     /// the locked output folder; returns the written paths. Releases the folder.
     #[pyo3(signature = (work_dir, frame, export_voxels, png_size, html, read_ms))]
+    #[allow(clippy::too_many_arguments)]
     fn write(
         &mut self,
         py: Python<'_>,
