@@ -36,7 +36,14 @@
 //!   `voxelize` → `VoxelGrid`, `gripper_mask` (boolean array `[x, y, l]`, `l < h_add` the void
 //!   layers), `match(grid, mask, h_add, tsv)`, `curvature(points, radius)`; `GripperParams`.
 //!
-//! Type stubs are `gtd.pyi` beside this crate's `Cargo.toml` (maturin ships them with `py.typed`).
+//! - `gtd.tiles.detect(path, tile, halo="auto", out, client=None, …)`: maps larger than memory,
+//!   tile by tile on an engine (a Dask `Client`, a `concurrent.futures.Executor`, or in-process),
+//!   writing the files of `gtd detect --tile` byte for byte. Pure Python (`python/gtd/tiles.py`)
+//!   over the private `_tiles_open` / `_TiledMap` / `_tiles_run` of this module ([`tiles`]),
+//!   which are gtd-tiles, gtd-pipeline and gtd-report (README "Maps larger than memory").
+//!
+//! The package is mixed: `python/gtd/` holds `__init__.py` (re-exports this extension, which
+//! maturin installs as `gtd.gtd`), `tiles.py`, the type stubs `__init__.pyi` and `py.typed`.
 //!
 //! # Design choices
 //!
@@ -70,7 +77,7 @@ mod convert;
 mod detect;
 pub mod overrides;
 mod stages;
-mod tiles;
+pub mod tiles;
 
 use pyo3::prelude::*;
 

@@ -25,9 +25,9 @@ import shutil
 import time
 import uuid
 from concurrent.futures import Executor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 from . import gtd as _native
 
@@ -53,6 +53,10 @@ class TiledRun:
     halo: float
     #: The work folder (spill files while running, tile results after).
     work_dir: str
+    #: Wall seconds of the phases: ``context`` (passes 1-2 and the plan, client), ``spill``
+    #: (pass 3, client), ``tiles`` (submitting and waiting for the tasks, spilling excluded),
+    #: ``write`` (stitching and the outputs, client).
+    seconds: Dict[str, float] = field(default_factory=dict)
 
 
 def _run_tile(job: bytes, tile: Tuple[int, int], spill: str, result: str) -> str:
@@ -183,6 +187,7 @@ def detect(
     m = _native._tiles_open(
         str(path), str(out), float(tile), halo_m, preset, gripper, max_points, max_memory, overrides
     )
+    seconds = {"context": time.monotonic() - start, "spill": 0.0}
     try:
         work = Path(work_dir) if work_dir is not None else Path(out) / ".gtd-tiles"
         spill = work / "spill"
@@ -194,7 +199,9 @@ def detect(
         handles = []
         for i in range(0, len(todo), SPILL_FILES):
             group = todo[i : i + SPILL_FILES]
+            t_spill = time.monotonic()
             m.spill(group, str(spill))
+            seconds["spill"] += time.monotonic() - t_spill
             for t in group:
                 handles.append(
                     engine.submit(
@@ -208,11 +215,14 @@ def detect(
                     )
                 )
         outcomes = engine.results(handles)
+        t_write = time.monotonic()
+        seconds["tiles"] = t_write - start - seconds["context"] - seconds["spill"]
         computed = sum(1 for o in outcomes if o == "computed")
         reused += len(outcomes) - computed
         shutil.rmtree(spill, ignore_errors=True)
         read_ms = (time.monotonic() - start) * 1e3
         written = m.write(str(work), frame, export_voxels, png_size if png else None, html, read_ms)
+        seconds["write"] = time.monotonic() - t_write
     finally:
         m.close()
     if not keep_results:
@@ -224,4 +234,5 @@ def detect(
         reused=reused,
         halo=m.halo,
         work_dir=str(work),
+        seconds=seconds,
     )
