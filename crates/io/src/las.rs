@@ -8,6 +8,12 @@
 //! are then decoded in batches of at most [`LAS_BATCH_POINTS`] (and at most
 //! [`LAS_BATCH_BYTES`] of records), so a LAZ header that claims more points than the file holds
 //! fails at the end of the data instead of allocating its claim.
+//!
+//! [`LasStream`] reads the same points in chunks, any number of passes, for maps larger than
+//! memory (`gtd detect BIG.laz --tile …`): the header checks above on the first 375 bytes and
+//! the file's size, the LASzip VLR found among the VLRs, then raw records (LAS) or the `laz`
+//! decompressor (LAZ) read from the file at the point data, x y z decoded with the `las`
+//! crate's arithmetic. Memory: one batch of records (at most [`LAS_BATCH_BYTES`]).
 
 use std::io::Cursor;
 use std::path::Path;
@@ -39,14 +45,31 @@ pub(crate) fn looks_like_las(bytes: &[u8]) -> bool {
 
 /// Checks what the fixed public header declares against the limits and the bytes present.
 fn check_header(bytes: &[u8], limits: &ReadLimits) -> Result<(), IoError> {
+    let fetch = |at: u64| {
+        let a = usize::try_from(at).ok()?;
+        bytes
+            .get(a..a.checked_add(8)?)
+            .and_then(|b| <[u8; 8]>::try_from(b).ok())
+    };
+    check_header_in(bytes, bytes.len() as u64, &fetch, limits).map(|_| ())
+}
+
+/// [`check_header`] on the header bytes `prefix` of a file of `len` bytes; `fetch(at)` reads
+/// the 8 bytes at offset `at` of the file (for an extended VLR's length). Returns the parsed
+/// header and the point count it declares.
+fn check_header_in(
+    prefix: &[u8],
+    len: u64,
+    fetch: &dyn Fn(u64) -> Option<[u8; 8]>,
+    limits: &ReadLimits,
+) -> Result<(las::raw::Header, u64), IoError> {
     let raw =
-        las::raw::Header::read_from(bytes).map_err(|e| las_err(format!("public header: {e}")))?;
+        las::raw::Header::read_from(prefix).map_err(|e| las_err(format!("public header: {e}")))?;
     let legacy = u64::from(raw.number_of_point_records);
     let declared = raw
         .large_file
         .map_or(legacy, |l| l.number_of_point_records.max(legacy));
     limits.check_points("LAS point records", declared)?;
-    let len = bytes.len() as u64;
     let compressed = raw.point_data_record_format & 0x80 != 0;
     if !compressed {
         let record = u64::from(raw.point_data_record_length);
@@ -68,9 +91,7 @@ fn check_header(bytes: &[u8], limits: &ReadLimits) -> Result<(), IoError> {
         let start = evlr.start_of_first_evlr;
         let record_len = start
             .checked_add(EVLR_LENGTH_OFFSET)
-            .and_then(|a| Some((a, a.checked_add(8)?)))
-            .and_then(|(a, b)| bytes.get(usize::try_from(a).ok()?..usize::try_from(b).ok()?))
-            .and_then(|b| <[u8; 8]>::try_from(b).ok())
+            .and_then(fetch)
             .map(u64::from_le_bytes);
         let end = record_len.and_then(|r| start.checked_add(EVLR_HEADER_BYTES)?.checked_add(r));
         if !end.is_some_and(|e| e <= len) {
@@ -79,7 +100,7 @@ fn check_header(bytes: &[u8], limits: &ReadLimits) -> Result<(), IoError> {
             )));
         }
     }
-    Ok(())
+    Ok((raw, declared))
 }
 
 fn read_from(mut reader: las::Reader, limits: &ReadLimits) -> Result<PointCloud, IoError> {
@@ -174,6 +195,227 @@ pub fn read_las_file(path: &Path) -> Result<PointCloud, IoError> {
 pub fn read_las_file_with(path: &Path, limits: &ReadLimits) -> Result<PointCloud, IoError> {
     let bytes = crate::read_regular_file(path)?;
     read_las_with(bytes, limits).with_path(path)
+}
+
+/// Size of the largest LAS public header (1.4) read before parsing it.
+const LAS_HEADER_MAX: u64 = 375;
+/// Size of a (legacy) VLR header.
+const VLR_HEADER_BYTES: u64 = 54;
+
+enum LasDecoder {
+    Plain(std::io::BufReader<std::fs::File>),
+    Laz(Box<laz::LasZipDecompressor<'static, std::io::BufReader<std::fs::File>>>),
+}
+
+/// A LAS or LAZ file read in chunks, any number of passes ([`crate::PointSource`]): the points
+/// of [`read_las_file`], in file order, bit for bit (`X·scale + offset` per axis), without
+/// holding the file. The header is checked as by [`read_las_file_with`] before any point is
+/// decoded; a rewind reopens the file at its point data (LAZ: a new decompressor).
+pub struct LasStream {
+    path: std::path::PathBuf,
+    declared: u64,
+    record_len: usize,
+    data_start: u64,
+    scale: [f64; 3],
+    offset: [f64; 3],
+    laz: Option<laz::LazVlr>,
+    decoder: Option<LasDecoder>,
+    read: u64,
+    dropped: usize,
+    buf: Vec<u8>,
+}
+
+impl std::fmt::Debug for LasStream {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LasStream")
+            .field("path", &self.path)
+            .field("declared", &self.declared)
+            .field("compressed", &self.laz.is_some())
+            .field("read", &self.read)
+            .finish_non_exhaustive()
+    }
+}
+
+impl LasStream {
+    /// Opens `path`, checks its header against `limits` and the file's size.
+    ///
+    /// # Errors
+    /// [`IoError::OverBudget`], [`IoError::Las`] for a malformed header or LASzip VLR, I/O
+    /// errors; naming the file.
+    pub fn open(path: &Path, limits: &ReadLimits) -> Result<Self, IoError> {
+        Self::open_inner(path, limits).with_path(path)
+    }
+
+    fn open_inner(path: &Path, limits: &ReadLimits) -> Result<Self, IoError> {
+        use std::io::{Read, Seek, SeekFrom};
+        let mut file = std::fs::File::open(path)?;
+        let len = file.metadata()?.len();
+        let mut prefix = Vec::new();
+        (&mut file).take(LAS_HEADER_MAX).read_to_end(&mut prefix)?;
+        let fetch = |at: u64| {
+            let mut f = std::fs::File::open(path).ok()?;
+            f.seek(SeekFrom::Start(at)).ok()?;
+            let mut b = [0u8; 8];
+            f.read_exact(&mut b).ok()?;
+            Some(b)
+        };
+        let (raw, declared) = check_header_in(&prefix, len, &fetch, limits)?;
+        let data_start = u64::from(raw.offset_to_point_data);
+        if data_start > len {
+            return Err(las_err(format!(
+                "point data offset {data_start} beyond the file's {len} bytes"
+            )));
+        }
+        let compressed = raw.point_data_record_format & 0x80 != 0;
+        let mut record_len = usize::from(raw.point_data_record_length);
+        let laz = if compressed {
+            let vlr = find_laszip_vlr(&mut file, &raw, data_start)?;
+            record_len = usize::try_from(vlr.items_size()).unwrap_or(usize::MAX);
+            Some(vlr)
+        } else {
+            None
+        };
+        if record_len < 12 || record_len > usize::from(u16::MAX) {
+            return Err(las_err(format!(
+                "point record of {record_len} bytes (x, y, z need 12, at most 65535)"
+            )));
+        }
+        let mut s = Self {
+            path: path.to_path_buf(),
+            declared,
+            record_len,
+            data_start,
+            scale: [raw.x_scale_factor, raw.y_scale_factor, raw.z_scale_factor],
+            offset: [raw.x_offset, raw.y_offset, raw.z_offset],
+            laz,
+            decoder: None,
+            read: 0,
+            dropped: 0,
+            buf: Vec::new(),
+        };
+        s.start()?;
+        Ok(s)
+    }
+
+    fn start(&mut self) -> Result<(), IoError> {
+        use std::io::{Seek, SeekFrom};
+        let mut file = std::fs::File::open(&self.path)?;
+        file.seek(SeekFrom::Start(self.data_start))?;
+        let reader = std::io::BufReader::with_capacity(1 << 16, file);
+        self.decoder = Some(match &self.laz {
+            None => LasDecoder::Plain(reader),
+            Some(vlr) => LasDecoder::Laz(Box::new(
+                laz::LasZipDecompressor::new(reader, vlr.clone()).map_err(las_err)?,
+            )),
+        });
+        self.read = 0;
+        self.dropped = 0;
+        Ok(())
+    }
+
+    fn fill(&mut self, max: usize, out: &mut Vec<DVec3>) -> Result<usize, IoError> {
+        use std::io::Read;
+        let per_batch =
+            (LAS_BATCH_BYTES as usize / self.record_len).clamp(1, LAS_BATCH_POINTS as usize);
+        let mut added = 0usize;
+        while added == 0 && self.read < self.declared {
+            let want = (self.declared - self.read)
+                .min(max.max(1) as u64)
+                .min(per_batch as u64) as usize;
+            self.buf.resize(want * self.record_len, 0);
+            let declared = self.declared;
+            let read = self.read;
+            let ended = |e: std::io::Error| {
+                las_err(format!(
+                    "point {read} of the {declared} the header declares: {e}"
+                ))
+            };
+            match self.decoder.as_mut() {
+                Some(LasDecoder::Plain(r)) => r.read_exact(&mut self.buf).map_err(ended)?,
+                Some(LasDecoder::Laz(d)) => d.decompress_many(&mut self.buf).map_err(ended)?,
+                None => return Err(las_err("the stream is closed")),
+            }
+            self.read += want as u64;
+            for rec in self.buf.chunks_exact(self.record_len) {
+                let c = |a: usize| {
+                    let mut b = [0u8; 4];
+                    b.copy_from_slice(&rec[4 * a..4 * a + 4]);
+                    // The `las` crate's transform: scale · n + offset.
+                    self.scale[a] * f64::from(i32::from_le_bytes(b)) + self.offset[a]
+                };
+                let v = DVec3::new(c(0), c(1), c(2));
+                if v.is_finite() {
+                    out.push(v);
+                    added += 1;
+                } else {
+                    self.dropped += 1;
+                }
+            }
+        }
+        Ok(added)
+    }
+}
+
+/// The LASzip VLR of a LAZ file (user id `laszip encoded`, record 22204), read from the VLRs
+/// between the header and the point data.
+fn find_laszip_vlr(
+    file: &mut std::fs::File,
+    raw: &las::raw::Header,
+    data_start: u64,
+) -> Result<laz::LazVlr, IoError> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut at = u64::from(raw.header_size);
+    for _ in 0..raw.number_of_variable_length_records {
+        if at + VLR_HEADER_BYTES > data_start {
+            break;
+        }
+        file.seek(SeekFrom::Start(at))?;
+        let mut head = [0u8; VLR_HEADER_BYTES as usize];
+        file.read_exact(&mut head)?;
+        let user_id = &head[2..18];
+        let record_id = u16::from_le_bytes([head[18], head[19]]);
+        let length = u64::from(u16::from_le_bytes([head[20], head[21]]));
+        let data_at = at + VLR_HEADER_BYTES;
+        if data_at + length > data_start {
+            return Err(las_err(format!(
+                "the VLR at byte {at} ({length} bytes) runs into the point data at {data_start}"
+            )));
+        }
+        let id_len = user_id
+            .iter()
+            .position(|&b| b == 0)
+            .unwrap_or(user_id.len());
+        if &user_id[..id_len] == laz::LazVlr::USER_ID.as_bytes()
+            && record_id == laz::LazVlr::RECORD_ID
+        {
+            let mut data = vec![0u8; length as usize];
+            file.read_exact(&mut data)?;
+            return laz::LazVlr::read_from(&data[..])
+                .map_err(|e| las_err(format!("LASzip VLR: {e}")));
+        }
+        at = data_at + length;
+    }
+    Err(las_err("a compressed point format without a LASzip VLR"))
+}
+
+impl crate::PointSource for LasStream {
+    fn declared_points(&self) -> Option<u64> {
+        Some(self.declared)
+    }
+
+    fn read_chunk(&mut self, max: usize, out: &mut Vec<DVec3>) -> Result<usize, IoError> {
+        let path = self.path.clone();
+        self.fill(max, out).with_path(&path)
+    }
+
+    fn rewind(&mut self) -> Result<(), IoError> {
+        let path = self.path.clone();
+        self.start().with_path(&path)
+    }
+
+    fn dropped_non_finite(&self) -> usize {
+        self.dropped
+    }
 }
 
 #[cfg(test)]
@@ -279,6 +521,65 @@ mod tests {
                 prop_assert!((p.z - f64::from(r[2]) * scale).abs() < 1e-9);
             }
             prop_assert_eq!(cloud.extra("intensity").unwrap()[0], 7.0);
+        }
+    }
+
+    fn streamed(path: &Path, chunk: usize) -> Vec<DVec3> {
+        use crate::PointSource;
+        let mut s = LasStream::open(path, &ReadLimits::default()).unwrap();
+        let mut all = Vec::new();
+        for pass in 0..2 {
+            let mut points = Vec::new();
+            while s.read_chunk(chunk, &mut points).unwrap() > 0 {}
+            assert_eq!(s.dropped_non_finite(), 0);
+            if pass == 0 {
+                all = points;
+                s.rewind().unwrap();
+            } else {
+                assert_eq!(points, all, "second pass");
+            }
+        }
+        all
+    }
+
+    #[test]
+    fn a_truncated_stream_fails_at_the_end_of_the_data() {
+        use crate::PointSource;
+        for laz in [false, true] {
+            let raw: Vec<[i32; 3]> = (0..5000).map(|i| [i, 2 * i, -i]).collect();
+            let bytes = write(&raw, 0.001, 5.0, laz);
+            let path =
+                std::env::temp_dir().join(format!("gtd-las-cut-{}-{laz}.las", std::process::id()));
+            std::fs::write(&path, &bytes[..bytes.len() * 3 / 4]).unwrap();
+            let opened = LasStream::open(&path, &ReadLimits::default());
+            let result = opened.and_then(|mut s| {
+                let mut out = Vec::new();
+                while s.read_chunk(1000, &mut out)? > 0 {}
+                Ok(out.len())
+            });
+            std::fs::remove_file(&path).ok();
+            let e = result.unwrap_err();
+            assert_eq!(e.path(), Some(path.as_path()), "{e}");
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        /// Streamed chunks of any size, in both passes, are the whole-file read.
+        #[test]
+        fn streamed_chunks_equal_the_whole_file(
+            raw in proptest::collection::vec(proptest::array::uniform3(-100_000i32..100_000), 1..3000),
+            laz: bool, offset in -1000.0f64..1000.0, chunk in 1usize..700,
+        ) {
+            let bytes = write(&raw, 0.001, offset, laz);
+            let path = std::env::temp_dir().join(format!(
+                "gtd-las-stream-{}-{}.las", std::process::id(), raw.len() * 7 + chunk
+            ));
+            std::fs::write(&path, &bytes).unwrap();
+            let whole = read_las(bytes).unwrap().points;
+            let got = streamed(&path, chunk);
+            std::fs::remove_file(&path).ok();
+            prop_assert_eq!(got, whole);
         }
     }
 }

@@ -1,13 +1,13 @@
 //! Point clouds read in chunks (docs/METHOD.md "Tiles"): a map larger than memory is read
 //! pass by pass, a chunk of points at a time, so a run's memory is bounded by what it keeps,
-//! not by the file. PCD (`ascii`, `binary`; `binary_compressed` decoded whole) and PLY stream
-//! here; LAS/LAZ plug in by implementing [`PointSource`].
+//! not by the file. PCD (`ascii`, `binary`; `binary_compressed` decoded whole), PLY and LAS /
+//! LAZ ([`crate::LasStream`]) stream here.
 
 use std::path::Path;
 
 use glam::DVec3;
 
-use crate::{IoError, PcdStream, PlyStream, ReadLimits, WithPath};
+use crate::{IoError, LasStream, PcdStream, PlyStream, ReadLimits, WithPath};
 
 /// A source of points read in chunks, any number of passes.
 ///
@@ -41,8 +41,9 @@ pub trait PointSource: Send {
     fn dropped_non_finite(&self) -> usize;
 }
 
-/// A chunked reader of `path` by its extension (`.pcd`, `.ply`; other extensions by the file's
-/// magic); refuses non-regular files and counts above `limits.max_points`.
+/// A chunked reader of `path` by its extension (`.pcd`, `.ply`, `.las`, `.laz`; other
+/// extensions by the file's magic); refuses non-regular files and counts above
+/// `limits.max_points`.
 ///
 /// # Errors
 /// [`IoError::NotRegularFile`], [`IoError::UnknownFormat`]-like reader errors, header errors,
@@ -60,21 +61,30 @@ pub fn open_point_source(
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    let is_ply = match extension.as_deref() {
-        Some("ply") => true,
-        Some("pcd") => false,
+    enum Kind {
+        Pcd,
+        Ply,
+        Las,
+    }
+    let kind = match extension.as_deref() {
+        Some("ply") => Kind::Ply,
+        Some("pcd") => Kind::Pcd,
+        Some("las" | "laz") => Kind::Las,
         _ => {
             use std::io::Read;
-            let mut magic = [0u8; 3];
-            std::fs::File::open(path)
-                .and_then(|mut f| f.read_exact(&mut magic))
-                .with_path(path)?;
-            &magic == b"ply"
+            let mut magic = [0u8; 4];
+            let mut f = std::fs::File::open(path).with_path(path)?;
+            let n = f.read(&mut magic).with_path(path)?;
+            match &magic[..n] {
+                [b'p', b'l', b'y', ..] => Kind::Ply,
+                m if crate::las::looks_like_las(m) => Kind::Las,
+                _ => Kind::Pcd,
+            }
         }
     };
-    Ok(if is_ply {
-        Box::new(PlyStream::open(path, limits)?)
-    } else {
-        Box::new(PcdStream::open(path, limits)?)
+    Ok(match kind {
+        Kind::Ply => Box::new(PlyStream::open(path, limits)?),
+        Kind::Pcd => Box::new(PcdStream::open(path, limits)?),
+        Kind::Las => Box::new(LasStream::open(path, limits)?),
     })
 }

@@ -84,3 +84,29 @@ fn non_regular_las_paths_are_refused_before_opening() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn laspy_files_stream_in_chunks_as_the_whole_file_reads() {
+    use gtd_io::{open_point_source, ReadLimits};
+    for name in ["cloud_v12.las", "cloud_v14.las", "cloud.laz"] {
+        let path = fixture(&format!("tests/fixtures/las/{name}"));
+        let whole = gtd_io::read_cloud_file(&path).unwrap().points;
+        let mut source = open_point_source(&path, &ReadLimits::default()).unwrap();
+        assert_eq!(source.declared_points(), Some(whole.len() as u64), "{name}");
+        for pass in 0..2 {
+            let mut points = Vec::new();
+            let mut chunks = 0;
+            while source.read_chunk(333, &mut points).unwrap() > 0 {
+                chunks += 1;
+            }
+            assert_eq!(points, whole, "{name}, pass {pass}");
+            assert_eq!(chunks, whole.len().div_ceil(333), "{name}");
+            source.rewind().unwrap();
+        }
+        // The budget is checked from the header, before any point is decoded.
+        let small = ReadLimits {
+            max_points: whole.len() - 1,
+        };
+        assert!(open_point_source(&path, &small).is_err(), "{name}");
+    }
+}

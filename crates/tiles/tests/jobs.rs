@@ -215,3 +215,65 @@ fn a_spill_file_of_a_partial_record_is_refused() {
     assert_eq!(gtd_tiles::read_spill(&p).unwrap(), vec![DVec3::ZERO; 2]);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Writes `points` as LAS (or LAZ) with a 0.1 mm scale; returns the points the file holds.
+fn write_las(path: &Path, points: &[DVec3], laz: bool) {
+    let mut builder = las::Builder::from((1, 2));
+    builder.point_format = las::point::Format::new(0).unwrap();
+    builder.point_format.is_compressed = laz;
+    let t = las::Transform {
+        scale: 1e-4,
+        offset: 0.0,
+    };
+    builder.transforms = las::Vector { x: t, y: t, z: t };
+    let header = builder.into_header().unwrap();
+    let mut w = las::Writer::new(std::io::Cursor::new(Vec::new()), header).unwrap();
+    for p in points {
+        w.write_point(las::Point {
+            x: p.x,
+            y: p.y,
+            z: p.z,
+            ..Default::default()
+        })
+        .unwrap();
+    }
+    std::fs::write(path, w.into_inner().unwrap().into_inner()).unwrap();
+}
+
+#[test]
+fn a_tiled_run_of_a_streamed_las_or_laz_equals_the_pcd_tiled_run() {
+    let d = dir("las");
+    let pcd = d.join("field.pcd");
+    field(&pcd, 5);
+    let points = gtd_io::read_cloud_file(&pcd).unwrap().points;
+    let p = pipeline();
+    let limits = ReadLimits::default();
+    let tiled = |path: &Path| {
+        let mut source = open_point_source(path, &limits).unwrap();
+        let (ctx, digest) = stream_context(&p, source.as_mut()).unwrap();
+        let plan = TilePlan::new(&ctx, 0.8, p.auto_halo()).unwrap();
+        let results = run_streamed_tiles(&p, &ctx, &plan, source.as_mut(), |_, _| {}).unwrap();
+        (fingerprint(&p.stitch(&ctx, results).unwrap()), digest)
+    };
+    for laz in [false, true] {
+        let las = d.join(if laz { "field.laz" } else { "field.las" });
+        write_las(&las, &points, laz);
+        // The PCD of exactly the points the LAS holds (quantized to its scale), as f64.
+        let quantized = gtd_io::read_cloud_file(&las).unwrap().points;
+        assert_eq!(quantized.len(), points.len());
+        let same = d.join("same.pcd");
+        let mut bytes = Vec::new();
+        gtd_io::write_pcd_with(&mut bytes, &quantized, &[], gtd_io::PcdFormat::Binary, true)
+            .unwrap();
+        std::fs::write(&same, bytes).unwrap();
+        let (a, da) = tiled(&las);
+        let (b, db) = tiled(&same);
+        assert!(
+            a == b,
+            "laz {laz}: the LAS tiled run differs from the PCD's"
+        );
+        assert_eq!(da, db, "the same points, the same digest");
+        assert!(a.len() > 1000);
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
