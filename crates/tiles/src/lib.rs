@@ -14,6 +14,9 @@
 //!   [`run_job_tile`]: one tile on a worker, its result written once ([`store`]);
 //!   [`collect_results`]: the results back for stitching, on the client.
 //!
+//! The thesis runs one cloud at a time (Sec. 3.2); tiles are gtd's extension for maps larger
+//! than one run, specified in docs/METHOD.md "Tiles" and proven equal to the untiled run there.
+//!
 //! This crate reads and writes files (the map through gtd-io, spill and result files); it does
 //! not write the outputs (gtd-report does) and holds no algorithm.
 //!
