@@ -154,6 +154,7 @@ def test_a_killed_worker_and_a_failing_task_do_not_change_the_outputs(field, cli
         gtd.tiles.detect(str(cloud), tile=0.8, out=tmp_path / "failed", client=Wrapped(client, _raise_once_then, tmp_path / "raise2"),
                          retries=0, **OVERRIDES)
     assert not (tmp_path / "failed" / "targets.csv").exists()
+    assert not (tmp_path / "failed" / ".gtd-tiles" / "spill").exists()
 
 
 def test_a_rerun_reuses_the_tile_results(field, cli_field, client, tmp_path):

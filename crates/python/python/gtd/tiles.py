@@ -188,9 +188,9 @@ def detect(
         str(path), str(out), float(tile), halo_m, preset, gripper, max_points, max_memory, overrides
     )
     seconds = {"context": time.monotonic() - start, "spill": 0.0}
+    work = Path(work_dir) if work_dir is not None else Path(out) / ".gtd-tiles"
+    spill = work / "spill"
     try:
-        work = Path(work_dir) if work_dir is not None else Path(out) / ".gtd-tiles"
-        spill = work / "spill"
         work.mkdir(parents=True, exist_ok=True)
         tiles = m.tiles
         todo = [t for t in tiles if not m.has_result(t, str(work / m.result_name(t)))]
@@ -219,11 +219,12 @@ def detect(
         seconds["tiles"] = t_write - start - seconds["context"] - seconds["spill"]
         computed = sum(1 for o in outcomes if o == "computed")
         reused += len(outcomes) - computed
-        shutil.rmtree(spill, ignore_errors=True)
         read_ms = (time.monotonic() - start) * 1e3
         written = m.write(str(work), frame, export_voxels, png_size if png else None, html, read_ms)
         seconds["write"] = time.monotonic() - t_write
     finally:
+        # Spill files are inputs of this run only (a failed run leaves its valid results).
+        shutil.rmtree(spill, ignore_errors=True)
         m.close()
     if not keep_results:
         shutil.rmtree(work, ignore_errors=True)
