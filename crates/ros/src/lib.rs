@@ -58,6 +58,7 @@ mod bag;
 mod cloud;
 mod error;
 mod markers;
+pub mod mcap_check;
 pub mod mcap_read;
 pub mod msg;
 mod sqlite;

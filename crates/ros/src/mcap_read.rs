@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use crate::bag::{in_range, BagMessage, Flow, TimeRange, TopicInfo};
-use crate::RosError;
+use crate::{mcap_check, RosError};
 
 fn mcap_err(path: &Path, context: Option<String>, e: impl std::fmt::Display) -> RosError {
     RosError::Mcap {
@@ -39,27 +39,32 @@ fn type_of(channel: &mcap::Channel) -> String {
 }
 
 /// Topics and first log time of an MCAP file held in memory: from the summary section when it
-/// has one, else from a scan of the messages (a truncated file lists what precedes the cut).
+/// has one, else from a scan of the messages (a truncated or malformed file lists what precedes
+/// the cut). Only records [`mcap_check::check`] passed reach the `mcap` parser.
 pub fn topics_of(path: &Path, bytes: &[u8]) -> Result<(Vec<TopicInfo>, Option<u64>), RosError> {
-    if let Ok(Ok(Some(summary))) = guarded(|| mcap::Summary::read(bytes)) {
-        if let Some(stats) = &summary.stats {
-            let mut topics: BTreeMap<String, TopicInfo> = BTreeMap::new();
-            for (id, ch) in &summary.channels {
-                let count = stats.channel_message_counts.get(id).copied().unwrap_or(0);
-                topics
-                    .entry(ch.topic.clone())
-                    .and_modify(|t| t.message_count += count)
-                    .or_insert(TopicInfo {
-                        name: ch.topic.clone(),
-                        type_name: type_of(ch),
-                        message_count: count,
-                    });
+    let checked = mcap_check::check(bytes);
+    if checked.summary_readable {
+        if let Ok(Ok(Some(summary))) = guarded(|| mcap::Summary::read(bytes)) {
+            if let Some(stats) = &summary.stats {
+                let mut topics: BTreeMap<String, TopicInfo> = BTreeMap::new();
+                for (id, ch) in &summary.channels {
+                    let count = stats.channel_message_counts.get(id).copied().unwrap_or(0);
+                    topics
+                        .entry(ch.topic.clone())
+                        .and_modify(|t| t.message_count += count)
+                        .or_insert(TopicInfo {
+                            name: ch.topic.clone(),
+                            type_name: type_of(ch),
+                            message_count: count,
+                        });
+                }
+                let start = (stats.message_count > 0).then_some(stats.message_start_time);
+                return Ok((topics.into_values().collect(), start));
             }
-            let start = (stats.message_count > 0).then_some(stats.message_start_time);
-            return Ok((topics.into_values().collect(), start));
         }
     }
-    let mut stream = mcap::MessageStream::new(bytes).map_err(|e| mcap_err(path, None, e))?;
+    let mut stream = mcap::MessageStream::new(&bytes[..checked.valid_len])
+        .map_err(|e| mcap_err(path, None, e))?;
     let mut topics: BTreeMap<String, TopicInfo> = BTreeMap::new();
     let mut start: Option<u64> = None;
     while let Ok(Some(message)) = guarded(|| stream.next()) {
@@ -74,7 +79,11 @@ pub fn topics_of(path: &Path, bytes: &[u8]) -> Result<(Vec<TopicInfo>, Option<u6
                 message_count: 1,
             });
     }
-    Ok((topics.into_values().collect(), start))
+    match checked.problem {
+        // Nothing readable before the problem: the file is not a bag to list.
+        Some(problem) if topics.is_empty() => Err(mcap_err(path, None, problem)),
+        _ => Ok((topics.into_values().collect(), start)),
+    }
 }
 
 pub(crate) fn topics(path: &Path) -> Result<(Vec<TopicInfo>, Option<u64>), RosError> {
@@ -91,29 +100,42 @@ pub fn messages_of<E: From<RosError>>(
     index: &mut u64,
     visit: &mut impl FnMut(BagMessage<'_>) -> Result<Flow, E>,
 ) -> Result<Flow, E> {
-    let mut stream = mcap::MessageStream::new(bytes).map_err(|e| mcap_err(path, None, e))?;
+    let checked = mcap_check::check(bytes);
+    let context = |index: u64| Some(format!("reading topic {topic} after message {index}"));
+    // The first problem, reported once the whole records before it are read.
+    let problem = |index: u64| {
+        checked
+            .problem
+            .as_ref()
+            .map(|p| mcap_err(path, context(index), p))
+    };
+    if checked.valid_len == 0 {
+        if let Some(e) = problem(*index) {
+            return Err(e.into());
+        }
+    }
+    let mut stream = mcap::MessageStream::new(&bytes[..checked.valid_len])
+        .map_err(|e| mcap_err(path, None, e))?;
     loop {
-        let next = guarded(|| stream.next()).map_err(|e| {
-            mcap_err(
-                path,
-                Some(format!(
-                    "reading topic {topic} after message {index}",
-                    index = *index
-                )),
-                e,
-            )
-        })?;
-        let Some(message) = next else { break };
-        let m = message.map_err(|e| {
-            mcap_err(
-                path,
-                Some(format!(
-                    "reading topic {topic} after message {index}",
-                    index = *index
-                )),
-                e,
-            )
-        })?;
+        let next = guarded(|| stream.next()).map_err(|e| mcap_err(path, context(*index), e))?;
+        let Some(message) = next else {
+            match problem(*index) {
+                Some(e) => return Err(e.into()),
+                None => break,
+            }
+        };
+        let m = match message {
+            Ok(m) => m,
+            Err(e) => {
+                // The checked prefix ends where the problem starts: `mcap` meets its end there.
+                let at_cut = matches!(e, mcap::McapError::UnexpectedEof);
+                return Err(match problem(*index) {
+                    Some(p) if at_cut => p,
+                    _ => mcap_err(path, context(*index), e),
+                }
+                .into());
+            }
+        };
         if m.channel.topic != topic {
             continue;
         }

@@ -212,13 +212,73 @@ fn bad_payload_names_topic_message_and_field() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// The fixture's three messages rewritten with the `mcap` writer, one zstd chunk each (the
+/// rosbags fixture holds them in one chunk).
+fn one_chunk_per_message() -> Vec<u8> {
+    let path = fixture("bag_mcap/bag_mcap.mcap");
+    let bytes = std::fs::read(&path).unwrap();
+    let mut messages = Vec::new();
+    gtd_ros::mcap_read::messages_of(
+        &path,
+        &bytes,
+        "/points",
+        TimeRange::default(),
+        &mut 0,
+        &mut |m| {
+            messages.push((m.log_time_ns, m.data.to_vec()));
+            Ok::<_, RosError>(Flow::Continue)
+        },
+    )
+    .unwrap();
+    let mut out = std::io::Cursor::new(Vec::new());
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .chunk_size(Some(1))
+        .compression(Some(mcap::Compression::Zstd))
+        .create(&mut out)
+        .unwrap();
+    let schema = w
+        .add_schema(type_name::POINT_CLOUD2, "ros2msg", b"")
+        .unwrap();
+    let channel = w
+        .add_channel(schema, "/points", "cdr", &Default::default())
+        .unwrap();
+    for (sequence, (time, data)) in messages.iter().enumerate() {
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: sequence as u32,
+            log_time: *time,
+            publish_time: *time,
+        };
+        w.write_to_known_channel(&header, data).unwrap();
+    }
+    w.finish().unwrap();
+    drop(w);
+    out.into_inner()
+}
+
 #[test]
-fn truncated_mcap_is_an_error_naming_the_topic() {
-    let bytes = std::fs::read(fixture("bag_mcap/bag_mcap.mcap")).unwrap();
+fn truncated_mcap_reads_its_whole_chunks_then_names_topic_and_offset() {
+    let bytes = one_chunk_per_message();
+    let checked = gtd_ros::mcap_check::check(&bytes);
+    assert_eq!((checked.problem, checked.summary_readable), (None, true));
     let dir = temp("truncated");
     let path = dir.join("cut.mcap");
-    std::fs::write(&path, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    // Cut inside the third chunk: the first two messages are whole.
+    let mut chunk_starts = Vec::new();
+    let mut pos = 8;
+    while pos + 9 <= bytes.len() {
+        if bytes[pos] == 0x06 {
+            chunk_starts.push(pos);
+        }
+        pos += 9 + u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap()) as usize;
+    }
+    // The writer may open with a chunk of the schema and channel.
+    let last = *chunk_starts.last().unwrap();
+    assert!(chunk_starts.len() >= 3, "{chunk_starts:?}");
+    std::fs::write(&path, &bytes[..last + 40]).unwrap();
     let bag = Bag::open(&path).unwrap();
+    assert_eq!(bag.topics()[0].message_count, 2);
     let mut seen = 0;
     let e = bag
         .for_each_message("/points", TimeRange::default(), |m| {
@@ -228,13 +288,25 @@ fn truncated_mcap_is_an_error_naming_the_topic() {
         })
         .unwrap_err()
         .to_string();
+    assert_eq!(seen, 2);
     assert!(
-        e.contains("cut.mcap") && e.contains("topic /points after message"),
+        e.contains("cut.mcap")
+            && e.contains("topic /points after message 2")
+            && e.contains("malformed MCAP at byte")
+            && e.contains("Chunk record"),
         "{e}"
     );
-    assert!(seen < 3);
+    // A cut inside the only chunk leaves nothing to list: the error names the chunk.
+    let single = std::fs::read(fixture("bag_mcap/bag_mcap.mcap")).unwrap();
+    std::fs::write(&path, &single[..single.len() * 2 / 3]).unwrap();
+    let e = Bag::open(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("cut.mcap") && e.contains("malformed MCAP at byte 43: Chunk record"),
+        "{e}"
+    );
+    // The magic alone is an empty file, not a malformed one.
     std::fs::write(&path, b"\x89MCAP0\r\n").unwrap();
-    assert!(Bag::open(&path).is_ok_and(|b| b.topics().is_empty()) || Bag::open(&path).is_err());
+    assert!(Bag::open(&path).unwrap().topics().is_empty());
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -258,23 +330,22 @@ fn mcap_parser_panic_found_by_the_fuzzer_is_an_error() {
     // A chunk whose inner record length overflows `mcap` 0.26's linear reader.
     let path = fixture("fuzz/chunk-record-length-overflow.mcap");
     let bytes = std::fs::read(&path).unwrap();
-    let (topics, _) = gtd_ros::mcap_read::topics_of(&path, &bytes).unwrap();
-    for t in topics {
-        let r = gtd_ros::mcap_read::messages_of(
-            &path,
-            &bytes,
-            &t.name,
-            TimeRange::default(),
-            &mut 0,
-            &mut |m| {
-                let _ = decode_point_cloud_message(&m);
-                Ok::<_, RosError>(Flow::Continue)
-            },
-        );
-        if let Err(e) = r {
-            assert!(matches!(e, RosError::Mcap { .. }), "{e}");
-        }
-    }
+    // The check stops before `mcap` meets the chunk: nothing precedes it, an error.
+    let e = gtd_ros::mcap_read::topics_of(&path, &bytes).unwrap_err();
+    assert!(e.to_string().contains("Chunk record"), "{e}");
+    let r = gtd_ros::mcap_read::messages_of(
+        &path,
+        &bytes,
+        "/points",
+        TimeRange::default(),
+        &mut 0,
+        &mut |_| Ok::<_, RosError>(Flow::Continue),
+    );
+    let e = r.unwrap_err();
+    assert!(
+        matches!(e, RosError::Mcap { .. }) && e.to_string().contains("byte 43"),
+        "{e}"
+    );
 }
 
 #[test]
