@@ -220,7 +220,19 @@ impl NeighbourGrid {
                     let Some(run) = self.run([k[0] + dx, k[1] + dy, k[2] + dz]) else {
                         continue;
                     };
-                    for p in self.sorted.get(run.start..run.end).unwrap_or(&[]) {
+                    // The run's bounding box decides for all its points when it lies wholly
+                    // outside or inside the ball (exact: the per-point test would agree).
+                    let nearest = centre.clamp(run.lo, run.hi) - centre;
+                    if nearest.length_squared() > r2 {
+                        continue;
+                    }
+                    let farthest = (run.lo - centre).abs().max((run.hi - centre).abs());
+                    let points = self.sorted.get(run.start..run.end).unwrap_or(&[]);
+                    if farthest.length_squared() <= r2 {
+                        points.iter().for_each(|p| f(*p));
+                        continue;
+                    }
+                    for p in points {
                         if (*p - centre).length_squared() <= r2 {
                             f(*p);
                         }

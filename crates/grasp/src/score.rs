@@ -197,19 +197,21 @@ impl GraspScorer {
         // 1. Gripper-scale normal by PCA (coordinates relative to the pivot for precision).
         let mut n_pts = 0usize;
         let mut sum = DVec3::ZERO;
-        let mut outer = [[0.0f64; 3]; 3];
+        // The upper triangle of Σ d dᵀ (products commute exactly: the matrix is symmetric).
+        let (mut xx, mut xy, mut xz, mut yy, mut yz, mut zz) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         self.grid.for_each_within(pivot, p.normal_radius, |q| {
             near.push(q);
             let d = q - pivot;
             n_pts += 1;
             sum += d;
-            let a = d.to_array();
-            for (i, row) in outer.iter_mut().enumerate() {
-                for (j, cell) in row.iter_mut().enumerate() {
-                    *cell += a[i] * a[j];
-                }
-            }
+            xx += d.x * d.x;
+            xy += d.x * d.y;
+            xz += d.x * d.z;
+            yy += d.y * d.y;
+            yz += d.y * d.z;
+            zz += d.z * d.z;
         });
+        let outer = [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]];
         if n_pts < MIN_NORMAL_POINTS {
             return GraspScore::NONE;
         }
