@@ -6,6 +6,8 @@
 //! patch: a few cells per point), else the sorted cell keys searched by bisection (hostile or
 //! very sparse extents cannot make it allocate more than the points do).
 
+use std::ops::ControlFlow;
+
 use glam::DVec3;
 
 use crate::GraspError;
@@ -209,8 +211,21 @@ impl NeighbourGrid {
     /// Calls `f` on every point within `radius` (≤ the cell edge) of `centre`, inclusive, in a
     /// deterministic order. A centre outside the grid's key range visits nothing.
     pub(crate) fn for_each_within(&self, centre: DVec3, radius: f64, mut f: impl FnMut(DVec3)) {
+        let _ = self.try_for_each_within(centre, radius, |p| {
+            f(p);
+            ControlFlow::Continue(())
+        });
+    }
+
+    /// As [`NeighbourGrid::for_each_within`], stopping at the first point for which `f` breaks.
+    pub(crate) fn try_for_each_within(
+        &self,
+        centre: DVec3,
+        radius: f64,
+        mut f: impl FnMut(DVec3) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
         let Some(k) = key(centre, self.cell) else {
-            return;
+            return ControlFlow::Continue(());
         };
         let r2 = radius * radius;
         let reach = ((radius / self.cell).ceil() as i64).clamp(0, CELLS_PER_RADIUS);
@@ -229,17 +244,20 @@ impl NeighbourGrid {
                     let farthest = (run.lo - centre).abs().max((run.hi - centre).abs());
                     let points = self.sorted.get(run.start..run.end).unwrap_or(&[]);
                     if farthest.length_squared() <= r2 {
-                        points.iter().for_each(|p| f(*p));
+                        for p in points {
+                            f(*p)?;
+                        }
                         continue;
                     }
                     for p in points {
                         if (*p - centre).length_squared() <= r2 {
-                            f(*p);
+                            f(*p)?;
                         }
                     }
                 }
             }
         }
+        ControlFlow::Continue(())
     }
 }
 

@@ -1,5 +1,7 @@
 //! Scoring one pivot: local surface frame, sector height profile, the three fit terms.
 
+use std::ops::ControlFlow;
+
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
@@ -47,8 +49,9 @@ impl GraspPose {
 /// Two exact shortcuts give G_P = 0 without the sector profile, and then only some figures:
 /// * *no drop* — no point of the neighbourhood can lie L_S/2 below the palm: `sectors_seen = 0`,
 ///   `neighbours = 0`, the terms 0 and `min_drop` = an upper bound of its deepest drop;
-/// * *not free* — a point of the normal's neighbourhood already rises 2·D_os above the palm
-///   within R_os: `free = 0`, `clearance` = that rise (a lower bound), the rest as above.
+/// * *not free* — a point (of the normal's neighbourhood, or met while walking the profile's)
+///   rises 2·D_os above the palm within R_os: `free = 0`, `clearance` = that rise (a lower
+///   bound), the rest as above.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GraspFit {
     /// Free-volume term in [0, 1]: 1 when nothing rises above the palm within R_os.
@@ -317,21 +320,45 @@ impl GraspScorer {
         top.resize(sectors * rings, f64::NEG_INFINITY);
         let mut neighbours = 0usize;
         let sector_scale = sectors as f64 / 4.0;
-        self.grid.for_each_within(origin, p.query_radius(), |q| {
-            neighbours += 1;
-            let v = q - origin;
-            let (h, x, y) = (v.dot(normal), v.dot(t1), v.dot(t2));
-            let r2 = x * x + y * y;
-            if r2 > open2 {
-                return;
-            }
-            let r = r2.sqrt();
-            let ring = ((r / p.ring_width) as usize).min(rings - 1);
-            let sector = ((diamond_angle(x, y) * sector_scale) as usize).min(sectors - 1);
-            if let Some(cell) = top.get_mut(sector * rings + ring) {
-                *cell = cell.max(h);
-            }
-        });
+        // Exact shortcut: a point 2·D_os above the palm within R_os makes the free term 0, so
+        // the walk stops there (the profile holds maxima only: its order never matters).
+        let mut rise = f64::NEG_INFINITY;
+        let walk = self
+            .grid
+            .try_for_each_within(origin, p.query_radius(), |q| {
+                neighbours += 1;
+                let v = q - origin;
+                let (h, x, y) = (v.dot(normal), v.dot(t1), v.dot(t2));
+                let r2 = x * x + y * y;
+                if r2 > open2 {
+                    return ControlFlow::Continue(());
+                }
+                if shortcuts && h - h0 >= 2.0 * p.free_tolerance {
+                    rise = h;
+                    return ControlFlow::Break(());
+                }
+                let r = r2.sqrt();
+                let ring = ((r / p.ring_width) as usize).min(rings - 1);
+                let sector = ((diamond_angle(x, y) * sector_scale) as usize).min(sectors - 1);
+                if let Some(cell) = top.get_mut(sector * rings + ring) {
+                    *cell = cell.max(h);
+                }
+                ControlFlow::Continue(())
+            });
+        if walk.is_break() {
+            return GraspScore {
+                graspability: 0.0,
+                pose: Some(GraspPose {
+                    position: origin + h0 * normal,
+                    ..pose
+                }),
+                fit: GraspFit {
+                    clearance: rise - h0,
+                    plane_rms,
+                    ..GraspFit::NONE
+                },
+            };
+        }
         let clearance = top
             .iter()
             .filter(|t| t.is_finite())

@@ -442,26 +442,44 @@ fn morph_2d(values: &[f64], nx: usize, ny: usize, reach: usize, a: f64, op: Morp
 /// One line of [`morph_2d`]; `+∞` marks "no value" in input and output.
 fn morph_1d(src: &[f64], dst: &mut [f64], reach: usize, a: f64, op: Morph) {
     let n = src.len();
+    // Each output is the extremum of the candidates in its window; min and max are exact and
+    // order-free, so no bookkeeping of "seen a value" is needed beyond the ±∞ starting value.
     for (i, d) in dst.iter_mut().enumerate() {
         let lo = i.saturating_sub(reach);
         let hi = (i + reach).min(n - 1);
-        let mut best: Option<f64> = None;
-        for (k, &v) in src.iter().enumerate().take(hi + 1).skip(lo) {
-            if v == f64::INFINITY {
-                continue;
+        let window = src.get(lo..=hi).unwrap_or(&[]);
+        *d = match op {
+            // A missing value (+∞) gives a +∞ candidate, which never wins a minimum.
+            Morph::Erode => {
+                let mut best = f64::INFINITY;
+                for (k, &v) in (lo..).zip(window) {
+                    let offset = k.abs_diff(i) as f64;
+                    let candidate = v + a * offset * offset;
+                    if candidate < best {
+                        best = candidate;
+                    }
+                }
+                best
             }
-            let offset = k.abs_diff(i) as f64;
-            let candidate = match op {
-                Morph::Erode => v + a * offset * offset,
-                Morph::Dilate => v - a * offset * offset,
-            };
-            best = Some(match (best, op) {
-                (None, _) => candidate,
-                (Some(b), Morph::Erode) => b.min(candidate),
-                (Some(b), Morph::Dilate) => b.max(candidate),
-            });
-        }
-        *d = best.unwrap_or(f64::INFINITY);
+            Morph::Dilate => {
+                let mut best = f64::NEG_INFINITY;
+                for (k, &v) in (lo..).zip(window) {
+                    if v == f64::INFINITY {
+                        continue;
+                    }
+                    let offset = k.abs_diff(i) as f64;
+                    let candidate = v - a * offset * offset;
+                    if candidate > best {
+                        best = candidate;
+                    }
+                }
+                if best == f64::NEG_INFINITY {
+                    f64::INFINITY
+                } else {
+                    best
+                }
+            }
+        };
     }
 }
 
@@ -498,6 +516,51 @@ fn fill_nearest(values: &mut [f64], nx: usize, ny: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// The definition, candidate by candidate: the reference `morph_1d` must equal bit for bit.
+    fn morph_1d_reference(src: &[f64], reach: usize, a: f64, op: Morph) -> Vec<f64> {
+        (0..src.len())
+            .map(|i| {
+                let (lo, hi) = (i.saturating_sub(reach), (i + reach).min(src.len() - 1));
+                let candidates = (lo..=hi).filter(|&k| src[k] != f64::INFINITY).map(|k| {
+                    let offset = k.abs_diff(i) as f64;
+                    match op {
+                        Morph::Erode => src[k] + a * offset * offset,
+                        Morph::Dilate => src[k] - a * offset * offset,
+                    }
+                });
+                match op {
+                    Morph::Erode => {
+                        candidates.fold(None, |b: Option<f64>, c| Some(b.map_or(c, |b| b.min(c))))
+                    }
+                    Morph::Dilate => {
+                        candidates.fold(None, |b: Option<f64>, c| Some(b.map_or(c, |b| b.max(c))))
+                    }
+                }
+                .unwrap_or(f64::INFINITY)
+            })
+            .collect()
+    }
+
+    proptest! {
+        #[test]
+        fn morph_1d_equals_its_definition(
+            values in proptest::collection::vec(prop_oneof![Just(f64::INFINITY), -5.0f64..5.0], 1..60),
+            reach in 0usize..12,
+            a in 0.0f64..3.0,
+        ) {
+            for op in [Morph::Erode, Morph::Dilate] {
+                let mut out = vec![0.0; values.len()];
+                morph_1d(&values, &mut out, reach, a, op);
+                let expected = morph_1d_reference(&values, reach, a, op);
+                prop_assert_eq!(
+                    out.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                    expected.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+                );
+            }
+        }
+    }
 
     #[test]
     fn errors_name_the_fault() {
