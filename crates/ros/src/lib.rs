@@ -21,7 +21,8 @@
 //! - An MCAP writer ([`McapWriter`]): zstd chunks, `ros2msg` schemas, `cdr` messages.
 //!
 //! Readers assume hostile input: every size is checked against the bytes present before
-//! allocating, and errors name the file, topic, message index and field.
+//! allocating ([`mcap_check`] walks an MCAP file before the `mcap` parser sees it), and errors
+//! name the file, topic, message index and field (and, for a malformed MCAP, the byte offset).
 //!
 //! ```rust
 //! use glam::DVec3;
