@@ -228,6 +228,8 @@ impl NeighbourGrid {
             return ControlFlow::Continue(());
         };
         let r2 = radius * radius;
+        let margin = radius + 1e-9 * (radius + centre.x.abs());
+        let (x_lo, x_hi) = (centre.x - margin, centre.x + margin);
         let reach = ((radius / self.cell).ceil() as i64).clamp(0, CELLS_PER_RADIUS);
         for dz in -reach..=reach {
             for dy in -reach..=reach {
@@ -249,7 +251,13 @@ impl NeighbourGrid {
                         }
                         continue;
                     }
-                    for p in points {
+                    // A run is sorted by x first: only its slice within the ball's x extent
+                    // can pass (the margin keeps the cut exact: beyond it the per-point test
+                    // fails by far more than its rounding).
+                    let first = points.partition_point(|p| p.x < x_lo);
+                    let points = points.get(first..).unwrap_or(&[]);
+                    let end = points.partition_point(|p| p.x <= x_hi);
+                    for p in points.get(..end).unwrap_or(&[]) {
                         if (*p - centre).length_squared() <= r2 {
                             f(*p)?;
                         }

@@ -323,6 +323,10 @@ impl GraspScorer {
         // Exact shortcut: a point 2·D_os above the palm within R_os makes the free term 0, so
         // the walk stops there (the profile holds maxima only: its order never matters).
         let mut rise = f64::NEG_INFINITY;
+        let (ring_width, not_free_rise) = (p.ring_width, 2.0 * p.free_tolerance);
+        // Both quotients are finite and non-negative, far below 2³¹: truncating through i32
+        // (one instruction; the saturating `as usize` costs a dozen) gives the same index.
+        let (last_ring, last_sector) = (rings as i32 - 1, sectors as i32 - 1);
         let walk = self
             .grid
             .try_for_each_within(origin, p.query_radius(), |q| {
@@ -333,13 +337,14 @@ impl GraspScorer {
                 if r2 > open2 {
                     return ControlFlow::Continue(());
                 }
-                if shortcuts && h - h0 >= 2.0 * p.free_tolerance {
+                if shortcuts && h - h0 >= not_free_rise {
                     rise = h;
                     return ControlFlow::Break(());
                 }
                 let r = r2.sqrt();
-                let ring = ((r / p.ring_width) as usize).min(rings - 1);
-                let sector = ((diamond_angle(x, y) * sector_scale) as usize).min(sectors - 1);
+                let ring = ((r / ring_width) as i32).clamp(0, last_ring) as usize;
+                let sector =
+                    ((diamond_angle(x, y) * sector_scale) as i32).clamp(0, last_sector) as usize;
                 if let Some(cell) = top.get_mut(sector * rings + ring) {
                     *cell = cell.max(h);
                 }
