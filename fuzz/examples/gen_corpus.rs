@@ -25,6 +25,7 @@ fn main() -> Result<()> {
     ply(&root.join("ply_reader"))?;
     depth_rig(&root.join("depth_rig"))?;
     config(&root.join("config"))?;
+    ros_bag(&root.join("ros_bag"))?;
     check(&root)
 }
 
@@ -38,6 +39,7 @@ fn check(root: &Path) -> Result<()> {
         ("ply_reader", parse_ply),
         ("depth_rig", parse_depth_rig),
         ("config", parse_config),
+        ("ros_bag", parse_ros_bag),
     ] {
         let mut entries: Vec<_> = std::fs::read_dir(root.join(target))?
             .filter_map(|e| e.ok().map(|e| e.path()))
@@ -72,6 +74,32 @@ fn parse_depth_rig(b: &[u8]) -> std::result::Result<(), String> {
         .map_err(|e| e.to_string())
 }
 
+fn parse_ros_bag(b: &[u8]) -> std::result::Result<(), String> {
+    let path = Path::new("seed.mcap");
+    // The CDR seeds are bare payloads, not MCAP files.
+    if !b.starts_with(b"\x89MCAP0") {
+        return gtd_ros::from_cdr::<gtd_ros::msg::PointCloud2>(b, "seed")
+            .map(|_| ())
+            .map_err(|e| e.to_string());
+    }
+    let (topics, _) = gtd_ros::mcap_read::topics_of(path, b).map_err(|e| e.to_string())?;
+    for t in topics {
+        gtd_ros::mcap_read::messages_of(
+            path,
+            b,
+            &t.name,
+            gtd_ros::TimeRange::default(),
+            &mut 0,
+            &mut |m| {
+                gtd_ros::decode_point_cloud_message(&m)?;
+                Ok::<_, gtd_ros::RosError>(gtd_ros::Flow::Continue)
+            },
+        )
+        .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
 fn parse_config(b: &[u8]) -> std::result::Result<(), String> {
     let text = std::str::from_utf8(b).map_err(|e| e.to_string())?;
     let config = gtd_pipeline::Config::from_toml(text).map_err(|e| e.to_string())?;
@@ -95,6 +123,63 @@ fn points(n: usize) -> Vec<DVec3> {
             DVec3::new(x, y, 0.02 * (x * 40.0).sin() * (y * 30.0).cos())
         })
         .collect()
+}
+
+/// Small MCAP files of PointCloud2 messages in each chunk compression the reader accepts
+/// (`bag_mcap.mcap` beside them is the rosbags fixture: one uncompressed chunk), with a
+/// summary section, so the fuzzer starts from valid framing, zstd and lz4 streams.
+fn ros_bag(dir: &Path) -> Result<()> {
+    use gtd_ros::msg::{type_name, Header, Time};
+    let cloud_points: Vec<gtd_ros::GraspabilityPoint> = points(12)
+        .into_iter()
+        .enumerate()
+        .map(|(i, position)| gtd_ros::GraspabilityPoint {
+            position,
+            rgb: [i as u8, 0, 255],
+            graspability: i as f32 / 12.0,
+            ground: i % 3 == 0,
+            interp: false,
+        })
+        .collect();
+    for (name, compression) in [
+        ("lz4_chunks.mcap", Some(mcap::Compression::Lz4)),
+        ("zstd_chunks.mcap", Some(mcap::Compression::Zstd)),
+        ("plain_chunks.mcap", None),
+    ] {
+        let mut out = std::io::Cursor::new(Vec::new());
+        let mut w = mcap::WriteOptions::new()
+            .profile("ros2")
+            .chunk_size(Some(256))
+            .compression(compression)
+            .create(&mut out)?;
+        let schema = w.add_schema(type_name::POINT_CLOUD2, "ros2msg", b"")?;
+        let channel = w.add_channel(schema, "/points", "cdr", &Default::default())?;
+        for sequence in 0..2u32 {
+            let header = Header {
+                stamp: Time {
+                    sec: 100 + sequence as i32,
+                    nanosec: 0,
+                },
+                frame_id: "lidar".into(),
+            };
+            let cloud = gtd_ros::graspability_cloud(header, &cloud_points);
+            let data = gtd_ros::to_cdr(&cloud, "seed")?;
+            let time = 100_000_000_000 + u64::from(sequence) * 100_000_000;
+            w.write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: channel,
+                    sequence,
+                    log_time: time,
+                    publish_time: time,
+                },
+                &data,
+            )?;
+        }
+        w.finish()?;
+        drop(w);
+        write(dir, name, &out.into_inner())?;
+    }
+    Ok(())
 }
 
 fn pcd(dir: &Path) -> Result<()> {
@@ -367,11 +452,7 @@ fn config(dir: &Path) -> Result<()> {
     c.curvature.cluster_tolerance = Some(0.02);
     write(dir, "params_cylindrical.toml", c.to_toml().as_bytes())?;
     // Sparse hand-written configs: defaults fill the rest.
-    write(
-        dir,
-        "minimal.toml",
-        b"preset = \"mine\"\n[grid]\nvoxel_size = 0.03\n",
-    )?;
+    write(dir, "minimal.toml", b"[grid]\nvoxel_size = 0.03\n")?;
     write(
         dir,
         "hubrobo.toml",

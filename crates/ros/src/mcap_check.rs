@@ -8,7 +8,7 @@
 //! - every record fits in the file (or its chunk), and every string, byte array, map and array
 //!   inside a record fits in the record;
 //! - a chunk declares an uncompressed size within [`chunk_size_limit`] of its compressed size,
-//!   decompresses to exactly that size, and holds only well-formed schema, channel and message
+//!   decompresses (none, zstd, lz4) to exactly that size, and holds only well-formed schema, channel and message
 //!   records;
 //! - the footer's summary offsets point at record boundaries the walk saw, so the summary
 //!   reader only meets checked records.
@@ -172,7 +172,12 @@ fn record_name(op: u8) -> &'static str {
 /// Checks one record body; `in_chunk` allows only what a chunk may hold.
 fn check_record(op: u8, body: &[u8], in_chunk: bool) -> Result<(), String> {
     let record = record_name(op);
-    if in_chunk && !matches!(op, OP_SCHEMA | OP_CHANNEL | OP_MESSAGE) {
+    // Reserved and user opcodes are skipped whole anywhere; the known ones other than schema,
+    // channel and message do not belong in a chunk.
+    if in_chunk
+        && (OP_HEADER..=OP_DATA_END).contains(&op)
+        && !matches!(op, OP_SCHEMA | OP_CHANNEL | OP_MESSAGE)
+    {
         return Err(format!(
             "a {record} record (opcode {op:#04x}) inside a chunk"
         ));
@@ -275,7 +280,11 @@ fn check_chunk(f: &mut Fields<'_>) -> Result<(), String> {
                 .map_err(|e| format!("Chunk record: zstd data does not decompress: {e}"))?;
             &decompressed
         }
-        // `mcap` refuses other compressions itself (this build reads zstd and none).
+        b"lz4" => {
+            decompressed = lz4_frame(records, uncompressed_size)?;
+            &decompressed
+        }
+        // `mcap` refuses other compressions itself (this build reads zstd, lz4 and none).
         _ => return Ok(()),
     };
     if inner.len() as u64 != uncompressed_size {
@@ -294,6 +303,22 @@ fn check_chunk(f: &mut Fields<'_>) -> Result<(), String> {
         pos = next;
     }
     Ok(())
+}
+
+/// An LZ4 frame decompressed to at most `uncompressed_size` + 1 bytes (one more detects a
+/// longer stream; the size is bounded by [`chunk_size_limit`] already).
+fn lz4_frame(records: &[u8], uncompressed_size: u64) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    let capacity = usize::try_from(uncompressed_size)
+        .map_err(|_| "Chunk record: uncompressed_size does not fit in memory".to_string())?;
+    let decoder = lz4::Decoder::new(records)
+        .map_err(|e| format!("Chunk record: lz4 data does not decompress: {e}"))?;
+    let mut out = Vec::with_capacity(capacity);
+    decoder
+        .take(uncompressed_size.saturating_add(1))
+        .read_to_end(&mut out)
+        .map_err(|e| format!("Chunk record: lz4 data does not decompress: {e}"))?;
+    Ok(out)
 }
 
 /// The record framed at `pos`: opcode, body and the offset after it.
@@ -474,6 +499,23 @@ mod tests {
         record(OP_CHUNK, &body)
     }
 
+    fn lz4_compress(data: &[u8]) -> Vec<u8> {
+        use std::io::Write;
+        let mut encoder = lz4::EncoderBuilder::new().build(Vec::new()).expect("lz4");
+        encoder.write_all(data).expect("lz4");
+        let (out, result) = encoder.finish();
+        result.expect("lz4");
+        out
+    }
+
+    #[test]
+    fn unknown_opcodes_are_skipped_inside_chunks_too() {
+        let inner = [record(0x80, &[1, 2, 3]), record(OP_MESSAGE, &[0; 22])].concat();
+        let mut file = MAGIC.to_vec();
+        file.extend(chunk(b"", &inner, inner.len() as u64));
+        assert_eq!(check(&file).problem, None);
+    }
+
     #[test]
     fn chunk_contents_are_checked_after_decompression() {
         let good = record(OP_MESSAGE, &[0; 25]);
@@ -482,9 +524,11 @@ mod tests {
         let bad = record(OP_SCHEMA, &bad_schema);
         for (inner, ok) in [(good.clone(), true), (bad, false), (header(), false)] {
             let zstd = zstd::bulk::compress(&inner, 3).expect("compress");
+            let lz4 = lz4_compress(&inner);
             for c in [
                 chunk(b"", &inner, inner.len() as u64),
                 chunk(b"zstd", &zstd, inner.len() as u64),
+                chunk(b"lz4", &lz4, inner.len() as u64),
             ] {
                 let mut file = MAGIC.to_vec();
                 file.extend(c);
@@ -493,11 +537,14 @@ mod tests {
         }
         // A wrong uncompressed size, and one beyond the limit.
         let zstd = zstd::bulk::compress(&good, 3).expect("compress");
+        let lz4 = lz4_compress(&good);
         for size in [good.len() as u64 - 1, good.len() as u64 + 1, 1 << 40] {
-            let mut file = MAGIC.to_vec();
-            file.extend(chunk(b"zstd", &zstd, size));
-            let p = check(&file).problem.expect("problem");
-            assert!(p.what.contains("uncompressed"), "{}", p.what);
+            for (compression, data) in [(&b"zstd"[..], &zstd), (&b"lz4"[..], &lz4)] {
+                let mut file = MAGIC.to_vec();
+                file.extend(chunk(compression, data, size));
+                let p = check(&file).problem.expect("problem");
+                assert!(p.what.contains("uncompressed"), "{}", p.what);
+            }
         }
     }
 

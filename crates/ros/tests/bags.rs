@@ -212,9 +212,9 @@ fn bad_payload_names_topic_message_and_field() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// The fixture's three messages rewritten with the `mcap` writer, one zstd chunk each (the
-/// rosbags fixture holds them in one chunk).
-fn one_chunk_per_message() -> Vec<u8> {
+/// The fixture's three messages rewritten with the `mcap` writer, one chunk each in
+/// `compression` (the rosbags fixture holds them in one uncompressed chunk).
+fn one_chunk_per_message(compression: mcap::Compression) -> Vec<u8> {
     let path = fixture("bag_mcap/bag_mcap.mcap");
     let bytes = std::fs::read(&path).unwrap();
     let mut messages = Vec::new();
@@ -234,7 +234,7 @@ fn one_chunk_per_message() -> Vec<u8> {
     let mut w = mcap::WriteOptions::new()
         .profile("ros2")
         .chunk_size(Some(1))
-        .compression(Some(mcap::Compression::Zstd))
+        .compression(Some(compression))
         .create(&mut out)
         .unwrap();
     let schema = w
@@ -258,8 +258,33 @@ fn one_chunk_per_message() -> Vec<u8> {
 }
 
 #[test]
+fn zstd_and_lz4_chunks_decode_to_the_same_clouds() {
+    let dir = temp("compressions");
+    let mut clouds = Vec::new();
+    for (name, compression) in [
+        ("zstd", mcap::Compression::Zstd),
+        ("lz4", mcap::Compression::Lz4),
+    ] {
+        let path = dir.join(format!("{name}.mcap"));
+        std::fs::write(&path, one_chunk_per_message(compression)).unwrap();
+        let mut points = Vec::new();
+        Bag::open(&path)
+            .unwrap()
+            .for_each_message("/points", TimeRange::default(), |m| {
+                points.push(decode_point_cloud_message(&m)?.points);
+                Ok::<_, RosError>(Flow::Continue)
+            })
+            .unwrap();
+        assert_eq!(points.len(), 3, "{name}");
+        clouds.push(points);
+    }
+    assert_eq!(clouds[0], clouds[1]);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn truncated_mcap_reads_its_whole_chunks_then_names_topic_and_offset() {
-    let bytes = one_chunk_per_message();
+    let bytes = one_chunk_per_message(mcap::Compression::Zstd);
     let checked = gtd_ros::mcap_check::check(&bytes);
     assert_eq!((checked.problem, checked.summary_readable), (None, true));
     let dir = temp("truncated");
