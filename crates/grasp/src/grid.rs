@@ -6,6 +6,8 @@
 //! patch: a few cells per point), else the sorted cell keys searched by bisection (hostile or
 //! very sparse extents cannot make it allocate more than the points do).
 
+use std::ops::ControlFlow;
+
 use glam::DVec3;
 
 use crate::GraspError;
@@ -209,10 +211,25 @@ impl NeighbourGrid {
     /// Calls `f` on every point within `radius` (≤ the cell edge) of `centre`, inclusive, in a
     /// deterministic order. A centre outside the grid's key range visits nothing.
     pub(crate) fn for_each_within(&self, centre: DVec3, radius: f64, mut f: impl FnMut(DVec3)) {
+        let _ = self.try_for_each_within(centre, radius, |p| {
+            f(p);
+            ControlFlow::Continue(())
+        });
+    }
+
+    /// As [`NeighbourGrid::for_each_within`], stopping at the first point for which `f` breaks.
+    pub(crate) fn try_for_each_within(
+        &self,
+        centre: DVec3,
+        radius: f64,
+        mut f: impl FnMut(DVec3) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
         let Some(k) = key(centre, self.cell) else {
-            return;
+            return ControlFlow::Continue(());
         };
         let r2 = radius * radius;
+        let margin = radius + 1e-9 * (radius + centre.x.abs());
+        let (x_lo, x_hi) = (centre.x - margin, centre.x + margin);
         let reach = ((radius / self.cell).ceil() as i64).clamp(0, CELLS_PER_RADIUS);
         for dz in -reach..=reach {
             for dy in -reach..=reach {
@@ -220,14 +237,35 @@ impl NeighbourGrid {
                     let Some(run) = self.run([k[0] + dx, k[1] + dy, k[2] + dz]) else {
                         continue;
                     };
-                    for p in self.sorted.get(run.start..run.end).unwrap_or(&[]) {
+                    // The run's bounding box decides for all its points when it lies wholly
+                    // outside or inside the ball (exact: the per-point test would agree).
+                    let nearest = centre.clamp(run.lo, run.hi) - centre;
+                    if nearest.length_squared() > r2 {
+                        continue;
+                    }
+                    let farthest = (run.lo - centre).abs().max((run.hi - centre).abs());
+                    let points = self.sorted.get(run.start..run.end).unwrap_or(&[]);
+                    if farthest.length_squared() <= r2 {
+                        for p in points {
+                            f(*p)?;
+                        }
+                        continue;
+                    }
+                    // A run is sorted by x first: only its slice within the ball's x extent
+                    // can pass (the margin keeps the cut exact: beyond it the per-point test
+                    // fails by far more than its rounding).
+                    let first = points.partition_point(|p| p.x < x_lo);
+                    let points = points.get(first..).unwrap_or(&[]);
+                    let end = points.partition_point(|p| p.x <= x_hi);
+                    for p in points.get(..end).unwrap_or(&[]) {
                         if (*p - centre).length_squared() <= r2 {
-                            f(*p);
+                            f(*p)?;
                         }
                     }
                 }
             }
         }
+        ControlFlow::Continue(())
     }
 }
 
