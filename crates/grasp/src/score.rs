@@ -276,20 +276,26 @@ impl GraspScorer {
         let h0 = if core.is_finite() { core } else { 0.0 };
         let plane_rms = eig[0].max(0.0).sqrt();
 
+        // A shortcut's score: G_P 0 exactly, the pose at the palm, the figures it computed.
+        let shortcut = |fit: GraspFit| GraspScore {
+            graspability: 0.0,
+            pose: Some(GraspPose {
+                position: origin + h0 * normal,
+                ..pose
+            }),
+            fit,
+        };
+        let not_free = |rise: f64| {
+            shortcut(GraspFit {
+                clearance: rise - h0,
+                plane_rms,
+                ..GraspFit::NONE
+            })
+        };
+
         // Exact shortcut: surface already 2·D_os above the palm makes the free term 0.
         if shortcuts && rise - h0 >= 2.0 * p.free_tolerance {
-            return GraspScore {
-                graspability: 0.0,
-                pose: Some(GraspPose {
-                    position: origin + h0 * normal,
-                    ..pose
-                }),
-                fit: GraspFit {
-                    clearance: rise - h0,
-                    plane_rms,
-                    ..GraspFit::NONE
-                },
-            };
+            return not_free(rise);
         }
 
         // Exact shortcut: when no point of the neighbourhood can lie more than L_S/2 below the
@@ -299,18 +305,11 @@ impl GraspScorer {
             .grid
             .lower_bound_along(origin, p.query_radius(), origin, normal);
         if shortcuts && h0 - lowest <= p.wrap_depth / 2.0 {
-            return GraspScore {
-                graspability: 0.0,
-                pose: Some(GraspPose {
-                    position: origin + h0 * normal,
-                    ..pose
-                }),
-                fit: GraspFit {
-                    min_drop: (h0 - lowest).max(0.0),
-                    plane_rms,
-                    ..GraspFit::NONE
-                },
-            };
+            return shortcut(GraspFit {
+                min_drop: (h0 - lowest).max(0.0),
+                plane_rms,
+                ..GraspFit::NONE
+            });
         }
 
         // 3. Sector × ring upper envelope of the height above the local plane.
@@ -351,18 +350,7 @@ impl GraspScorer {
                 ControlFlow::Continue(())
             });
         if walk.is_break() {
-            return GraspScore {
-                graspability: 0.0,
-                pose: Some(GraspPose {
-                    position: origin + h0 * normal,
-                    ..pose
-                }),
-                fit: GraspFit {
-                    clearance: rise - h0,
-                    plane_rms,
-                    ..GraspFit::NONE
-                },
-            };
+            return not_free(rise);
         }
         let clearance = top
             .iter()
