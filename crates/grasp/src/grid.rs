@@ -6,8 +6,6 @@
 //! patch: a few cells per point), else the sorted cell keys searched by bisection (hostile or
 //! very sparse extents cannot make it allocate more than the points do).
 
-use std::ops::ControlFlow;
-
 use glam::DVec3;
 
 use crate::GraspError;
@@ -193,79 +191,144 @@ impl NeighbourGrid {
         let reach = ((radius / self.cell).ceil() as i64).clamp(0, CELLS_PER_RADIUS);
         let offset = origin.dot(direction);
         let mut bound = f64::INFINITY;
-        for dz in -reach..=reach {
-            for dy in -reach..=reach {
-                for dx in -reach..=reach {
-                    let Some(run) = self.run([k[0] + dx, k[1] + dy, k[2] + dz]) else {
-                        continue;
-                    };
-                    let a = run.lo * direction;
-                    let b = run.hi * direction;
-                    bound = bound.min(a.min(b).element_sum() - offset);
-                }
-            }
-        }
+        let block = [
+            [k[0] - reach, k[1] - reach, k[2] - reach],
+            [k[0] + reach, k[1] + reach, k[2] + reach],
+        ];
+        self.for_each_run_in_box(block, |run| {
+            let a = run.lo * direction;
+            let b = run.hi * direction;
+            bound = bound.min(a.min(b).element_sum() - offset);
+        });
         bound
     }
 
-    /// Calls `f` on every point within `radius` (≤ the cell edge) of `centre`, inclusive, in a
-    /// deterministic order. A centre outside the grid's key range visits nothing.
-    pub(crate) fn for_each_within(&self, centre: DVec3, radius: f64, mut f: impl FnMut(DVec3)) {
-        let _ = self.try_for_each_within(centre, radius, |p| {
-            f(p);
-            ControlFlow::Continue(())
-        });
-    }
-
-    /// As [`NeighbourGrid::for_each_within`], stopping at the first point for which `f` breaks.
-    pub(crate) fn try_for_each_within(
-        &self,
-        centre: DVec3,
-        radius: f64,
-        mut f: impl FnMut(DVec3) -> ControlFlow<()>,
-    ) -> ControlFlow<()> {
-        let Some(k) = key(centre, self.cell) else {
-            return ControlFlow::Continue(());
+    /// Appends to `out` every point within `radius` (≤ twice the cell edge) of `centre`,
+    /// inclusive, in a deterministic order (cells in key order, points in sorted order).
+    /// A centre outside the grid's key range finds nothing.
+    ///
+    /// Gathering into a buffer, rather than calling back per point, lets the caller's sums run
+    /// in a tight loop over a slice with the accumulators in registers, and copies the runs
+    /// wholly inside the ball in one `memcpy`.
+    pub(crate) fn gather_within(&self, centre: DVec3, radius: f64, out: &mut Vec<DVec3>) {
+        let Some(cells) = self.key_box(centre, radius) else {
+            return;
         };
         let r2 = radius * radius;
         let margin = radius + 1e-9 * (radius + centre.x.abs());
         let (x_lo, x_hi) = (centre.x - margin, centre.x + margin);
-        let reach = ((radius / self.cell).ceil() as i64).clamp(0, CELLS_PER_RADIUS);
-        for dz in -reach..=reach {
-            for dy in -reach..=reach {
-                for dx in -reach..=reach {
-                    let Some(run) = self.run([k[0] + dx, k[1] + dy, k[2] + dz]) else {
-                        continue;
-                    };
-                    // The run's bounding box decides for all its points when it lies wholly
-                    // outside or inside the ball (exact: the per-point test would agree).
-                    let nearest = centre.clamp(run.lo, run.hi) - centre;
-                    if nearest.length_squared() > r2 {
-                        continue;
-                    }
-                    let farthest = (run.lo - centre).abs().max((run.hi - centre).abs());
-                    let points = self.sorted.get(run.start..run.end).unwrap_or(&[]);
-                    if farthest.length_squared() <= r2 {
-                        for p in points {
-                            f(*p)?;
+        self.for_each_run_in_box(cells, |run| {
+            // The run's bounding box decides for all its points when it lies wholly outside
+            // or inside the ball (exact: the per-point test would agree).
+            let nearest = centre.clamp(run.lo, run.hi) - centre;
+            if nearest.length_squared() > r2 {
+                return;
+            }
+            let farthest = (run.lo - centre).abs().max((run.hi - centre).abs());
+            let points = self.sorted.get(run.start..run.end).unwrap_or(&[]);
+            if farthest.length_squared() <= r2 {
+                out.extend_from_slice(points);
+                return;
+            }
+            // A run is sorted by x first: only its slice within the ball's x extent can pass
+            // (the margin keeps the cut exact: beyond it the per-point test fails by far more
+            // than its rounding).
+            let first = points.partition_point(|p| p.x < x_lo);
+            let points = points.get(first..).unwrap_or(&[]);
+            let end = points.partition_point(|p| p.x <= x_hi);
+            let points = points.get(..end).unwrap_or(&[]);
+            out.reserve(points.len());
+            for p in points {
+                if (*p - centre).length_squared() <= r2 {
+                    out.push(*p);
+                }
+            }
+        });
+    }
+
+    /// Calls `f` on the run of every occupied cell of the inclusive key box `[lo, hi]`, in key
+    /// order (z, then y, then x ascending). The dense index reads each row of the box as one
+    /// slice.
+    #[inline]
+    fn for_each_run_in_box(&self, [lo, hi]: [[i64; 3]; 2], mut f: impl FnMut(&Run)) {
+        match &self.index {
+            CellIndex::Dense {
+                origin,
+                dims,
+                cells,
+            } => {
+                // The box in the index's coordinates, clipped to it.
+                let clip = |axis: usize| {
+                    let a = (lo[axis] - origin[axis]).max(0);
+                    let b = (hi[axis] - origin[axis]).min(dims[axis] - 1);
+                    (a, b)
+                };
+                let ((x0, x1), (y0, y1), (z0, z1)) = (clip(0), clip(1), clip(2));
+                if x0 > x1 {
+                    return;
+                }
+                for z in z0..=z1 {
+                    for y in y0..=y1 {
+                        let base = x0 + dims[0] * (y + dims[1] * z);
+                        let (Ok(start), Ok(len)) =
+                            (usize::try_from(base), usize::try_from(x1 - x0 + 1))
+                        else {
+                            continue;
+                        };
+                        let row = cells.get(start..start + len).unwrap_or(&[]);
+                        for &r in row {
+                            if r != EMPTY {
+                                if let Some(run) = self.runs.get(r as usize) {
+                                    f(run);
+                                }
+                            }
                         }
-                        continue;
                     }
-                    // A run is sorted by x first: only its slice within the ball's x extent
-                    // can pass (the margin keeps the cut exact: beyond it the per-point test
-                    // fails by far more than its rounding).
-                    let first = points.partition_point(|p| p.x < x_lo);
-                    let points = points.get(first..).unwrap_or(&[]);
-                    let end = points.partition_point(|p| p.x <= x_hi);
-                    for p in points.get(..end).unwrap_or(&[]) {
-                        if (*p - centre).length_squared() <= r2 {
-                            f(*p)?;
+                }
+            }
+            CellIndex::Sparse { .. } => {
+                for z in lo[2]..=hi[2] {
+                    for y in lo[1]..=hi[1] {
+                        for x in lo[0]..=hi[0] {
+                            if let Some(run) = self.run([x, y, z]) {
+                                f(run);
+                            }
                         }
                     }
                 }
             }
         }
-        ControlFlow::Continue(())
+    }
+
+    /// The cell keys (inclusive box) that can hold points within `radius` of `centre`: the
+    /// cells the ball's bounding box, widened by a rounding margin, touches, within the
+    /// (2·CELLS_PER_RADIUS + 1)³ block around the centre's cell. `None` for a centre outside
+    /// the key range.
+    fn key_box(&self, centre: DVec3, radius: f64) -> Option<[[i64; 3]; 2]> {
+        let k = key(centre, self.cell)?;
+        let reach = ((radius / self.cell).ceil() as i64).clamp(0, CELLS_PER_RADIUS);
+        // The margin keeps the cut exact: a point of a cell beyond it is farther than the
+        // radius by far more than the rounding of its distance.
+        let margin = DVec3::splat(radius + 1e-9 * (radius + centre.abs().max_element()));
+        // `as` saturates; the clamp to the block keeps the keys in range.
+        let a = ((centre - margin) / self.cell).floor().to_array();
+        let b = ((centre + margin) / self.cell).floor().to_array();
+        let mut lo = [0i64; 3];
+        let mut hi = [0i64; 3];
+        for axis in 0..3 {
+            lo[axis] = (a[axis] as i64).max(k[axis] - reach);
+            hi[axis] = (b[axis] as i64).min(k[axis] + reach);
+        }
+        Some([lo, hi])
+    }
+
+    /// Calls `f` on every point within `radius` of `centre`, in [`NeighbourGrid::gather_within`]'s
+    /// order (the tests' reference form).
+    #[cfg(test)]
+    pub(crate) fn for_each_within(&self, centre: DVec3, radius: f64, f: impl FnMut(DVec3)) {
+        let mut found = Vec::new();
+        self.gather_within(centre, radius, &mut found);
+        found.into_iter().for_each(f);
     }
 }
 
@@ -337,6 +400,39 @@ mod tests {
                 dense.lower_bound_along(c, 0.3, c, n),
                 sparse.lower_bound_along(c, 0.3, c, n)
             );
+        }
+    }
+
+    proptest::proptest! {
+        /// The gather finds exactly the points within the radius, each once, in key order and
+        /// sorted order within a cell: the order every neighbourhood sum is computed in.
+        #[test]
+        fn gather_equals_brute_force_in_key_order(
+            raw in proptest::collection::vec((-1.0f64..1.0, -1.0f64..1.0, -0.3f64..0.3), 1..300),
+            centre in (-1.2f64..1.2, -1.2f64..1.2, -0.5f64..0.5),
+            radius in 0.01f64..0.4,
+            grid_radius in 0.4f64..0.8,
+        ) {
+            let points: Vec<DVec3> = raw.iter().map(|&(x, y, z)| DVec3::new(x, y, z)).collect();
+            let centre = DVec3::new(centre.0, centre.1, centre.2);
+            let grid = NeighbourGrid::new(&points, grid_radius).unwrap();
+            let mut found = Vec::new();
+            grid.gather_within(centre, radius, &mut found);
+            let mut expected: Vec<DVec3> = points
+                .iter()
+                .copied()
+                .filter(|p| (*p - centre).length_squared() <= radius * radius)
+                .collect();
+            let cell = grid_radius / CELLS_PER_RADIUS as f64;
+            expected.sort_by(|a, b| {
+                let (ka, kb) = (key(*a, cell).unwrap(), key(*b, cell).unwrap());
+                [ka[2], ka[1], ka[0]]
+                    .cmp(&[kb[2], kb[1], kb[0]])
+                    .then(a.x.total_cmp(&b.x))
+                    .then(a.y.total_cmp(&b.y))
+                    .then(a.z.total_cmp(&b.z))
+            });
+            proptest::prop_assert_eq!(found, expected);
         }
     }
 

@@ -1,7 +1,5 @@
 //! Scoring one pivot: local surface frame, sector height profile, the three fit terms.
 
-use std::ops::ControlFlow;
-
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
@@ -192,20 +190,24 @@ impl GraspScorer {
 
     fn score_with(&self, pivot: DVec3, scratch: &mut Scratch, shortcuts: bool) -> GraspScore {
         let p = &self.params;
-        let Scratch { near, top, depth } = scratch;
+        let Scratch {
+            near,
+            ball,
+            top,
+            depth,
+        } = scratch;
         near.clear();
         if !pivot.is_finite() {
             return GraspScore::NONE;
         }
         // 1. Gripper-scale normal by PCA (coordinates relative to the pivot for precision).
-        let mut n_pts = 0usize;
+        self.grid.gather_within(pivot, p.normal_radius, near);
+        let n_pts = near.len();
         let mut sum = DVec3::ZERO;
         // The upper triangle of Σ d dᵀ (products commute exactly: the matrix is symmetric).
         let (mut xx, mut xy, mut xz, mut yy, mut yz, mut zz) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-        self.grid.for_each_within(pivot, p.normal_radius, |q| {
-            near.push(q);
-            let d = q - pivot;
-            n_pts += 1;
+        for q in near.iter() {
+            let d = *q - pivot;
             sum += d;
             xx += d.x * d.x;
             xy += d.x * d.y;
@@ -213,7 +215,7 @@ impl GraspScorer {
             yy += d.y * d.y;
             yz += d.y * d.z;
             zz += d.z * d.z;
-        });
+        }
         let outer = [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]];
         if n_pts < MIN_NORMAL_POINTS {
             return GraspScore::NONE;
@@ -317,7 +319,6 @@ impl GraspScorer {
         let sectors = p.sectors;
         top.clear();
         top.resize(sectors * rings, f64::NEG_INFINITY);
-        let mut neighbours = 0usize;
         let sector_scale = sectors as f64 / 4.0;
         // Exact shortcut: a point 2·D_os above the palm within R_os makes the free term 0, so
         // the walk stops there (the profile holds maxima only: its order never matters).
@@ -326,30 +327,29 @@ impl GraspScorer {
         // Both quotients are finite and non-negative, far below 2³¹: truncating through i32
         // (one instruction; the saturating `as usize` costs a dozen) gives the same index.
         let (last_ring, last_sector) = (rings as i32 - 1, sectors as i32 - 1);
-        let walk = self
-            .grid
-            .try_for_each_within(origin, p.query_radius(), |q| {
-                neighbours += 1;
-                let v = q - origin;
-                let (h, x, y) = (v.dot(normal), v.dot(t1), v.dot(t2));
-                let r2 = x * x + y * y;
-                if r2 > open2 {
-                    return ControlFlow::Continue(());
-                }
-                if shortcuts && h - h0 >= not_free_rise {
-                    rise = h;
-                    return ControlFlow::Break(());
-                }
-                let r = r2.sqrt();
-                let ring = ((r / ring_width) as i32).clamp(0, last_ring) as usize;
-                let sector =
-                    ((diamond_angle(x, y) * sector_scale) as i32).clamp(0, last_sector) as usize;
-                if let Some(cell) = top.get_mut(sector * rings + ring) {
-                    *cell = cell.max(h);
-                }
-                ControlFlow::Continue(())
-            });
-        if walk.is_break() {
+        ball.clear();
+        self.grid.gather_within(origin, p.query_radius(), ball);
+        let top = top.as_mut_slice();
+        for q in ball.iter() {
+            let v = *q - origin;
+            let (h, x, y) = (v.dot(normal), v.dot(t1), v.dot(t2));
+            let r2 = x * x + y * y;
+            if r2 > open2 {
+                continue;
+            }
+            if shortcuts && h - h0 >= not_free_rise {
+                rise = h;
+                break;
+            }
+            let r = r2.sqrt();
+            let ring = ((r / ring_width) as i32).clamp(0, last_ring) as usize;
+            let sector =
+                ((diamond_angle(x, y) * sector_scale) as i32).clamp(0, last_sector) as usize;
+            if let Some(cell) = top.get_mut(sector * rings + ring) {
+                *cell = cell.max(h);
+            }
+        }
+        if rise.is_finite() {
             return not_free(rise);
         }
         let clearance = top
@@ -459,7 +459,7 @@ impl GraspScorer {
                     0.0
                 },
                 sectors_seen: seen,
-                neighbours,
+                neighbours: ball.len(),
                 plane_rms,
             },
         }
@@ -469,7 +469,10 @@ impl GraspScorer {
 /// Per-thread buffers reused across pivots (the result never depends on their history).
 #[derive(Debug, Default)]
 struct Scratch {
+    /// The points within the normal radius of the pivot.
     near: Vec<DVec3>,
+    /// The points within the query radius of the axis origin.
+    ball: Vec<DVec3>,
     top: Vec<f64>,
     depth: Vec<f64>,
 }
