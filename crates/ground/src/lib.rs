@@ -440,13 +440,35 @@ fn morph_2d(values: &[f64], nx: usize, ny: usize, reach: usize, a: f64, op: Morp
 }
 
 /// One line of [`morph_2d`]; `+∞` marks "no value" in input and output.
+///
+/// Each output is the extremum of the candidates `v ± a·d²` in its window, scanned left to
+/// right (a candidate replaces the best only if strictly better). The scan is cut to the
+/// offsets that can still win: two candidates bound the result (the centre's own and that of
+/// the window's most extreme value `m`, found by a sliding-window pass), and a candidate at
+/// offset d is at best `fl(m ± fl(fl(a·d)·d))` (rounding is monotone), so the offsets where that
+/// is strictly worse than the bound are skipped. The result is bit for bit the uncut scan's
+/// (property-tested against the definition, ties and signed zeros included).
 fn morph_1d(src: &[f64], dst: &mut [f64], reach: usize, a: f64, op: Morph) {
     let n = src.len();
-    // Each output is the extremum of the candidates in its window; min and max are exact and
-    // order-free, so no bookkeeping of "seen a value" is needed beyond the ±∞ starting value.
-    for (i, d) in dst.iter_mut().enumerate() {
-        let lo = i.saturating_sub(reach);
-        let hi = (i + reach).min(n - 1);
+    let extremes = window_extremes(src, reach, op);
+    for (i, (d, (bound, at))) in dst.iter_mut().zip(extremes).enumerate() {
+        if !bound.is_finite() {
+            // No valued cell in the window (erosion: +∞; dilation: −∞): no value.
+            *d = f64::INFINITY;
+            continue;
+        }
+        // Two candidates the result is at least as good as: the centre's own and the one of
+        // the window's extreme value.
+        let centre = src.get(i).copied().unwrap_or(f64::INFINITY);
+        let reached = candidate(bound, at.abs_diff(i), a, op);
+        let own = match op {
+            Morph::Erode => candidate(centre, 0, a, op).min(reached),
+            Morph::Dilate if centre == f64::INFINITY => reached,
+            Morph::Dilate => candidate(centre, 0, a, op).max(reached),
+        };
+        let cut = useful_reach(own, bound, reach, a, op);
+        let lo = i.saturating_sub(cut);
+        let hi = (i + cut).min(n - 1);
         let window = src.get(lo..=hi).unwrap_or(&[]);
         *d = match op {
             // A missing value (+∞) gives a +∞ candidate, which never wins a minimum.
@@ -481,6 +503,95 @@ fn morph_1d(src: &[f64], dst: &mut [f64], reach: usize, a: f64, op: Morph) {
             }
         };
     }
+}
+
+/// The candidate of value `v` at `offset`, rounded as the scan forms it.
+fn candidate(v: f64, offset: usize, a: f64, op: Morph) -> f64 {
+    let d = offset as f64;
+    match op {
+        Morph::Erode => v + a * d * d,
+        Morph::Dilate => v - a * d * d,
+    }
+}
+
+/// The largest offset (≤ `reach`) at which a candidate can still equal or beat `own`, a
+/// candidate of the window, given the window's most extreme value `bound`: beyond it every
+/// candidate is strictly worse than one already in the scan, so cutting there changes nothing.
+fn useful_reach(own: f64, bound: f64, reach: usize, a: f64, op: Morph) -> usize {
+    if !own.is_finite() || a <= 0.0 {
+        return reach;
+    }
+    let hopeless = |d: usize| {
+        let best_possible = candidate(bound, d, a, op);
+        match op {
+            Morph::Erode => best_possible > own,
+            Morph::Dilate => best_possible < own,
+        }
+    };
+    // A guess from the real-valued bound, then exact checks of the rounded one around it
+    // (`hopeless` is monotone in d: once true, true beyond).
+    let guess = ((own - bound).abs() / a).sqrt().floor();
+    let mut cut = if guess.is_finite() && guess < reach as f64 {
+        guess as usize
+    } else {
+        return reach;
+    };
+    while cut > 0 && hopeless(cut) {
+        cut -= 1;
+    }
+    while cut < reach && !hopeless(cut + 1) {
+        cut += 1;
+    }
+    cut
+}
+
+/// Per position, the most extreme value the window `i − reach ..= i + reach` holds and where:
+/// its minimum for erosion (+∞ if it holds none), its maximum over valued cells for dilation
+/// (−∞ if none).
+/// A monotone deque: O(n) whatever the reach.
+fn window_extremes(src: &[f64], reach: usize, op: Morph) -> Vec<(f64, usize)> {
+    let n = src.len();
+    let valued = |v: f64| op == Morph::Erode || v != f64::INFINITY;
+    // `dominates(a, b)`: a is at least as extreme as b, so b can never be a window's extreme
+    // while a is in the window.
+    let dominates = |a: f64, b: f64| match op {
+        Morph::Erode => a <= b,
+        Morph::Dilate => a >= b,
+    };
+    let empty = match op {
+        Morph::Erode => f64::INFINITY,
+        Morph::Dilate => f64::NEG_INFINITY,
+    };
+    let mut out = Vec::with_capacity(n);
+    let mut deque: VecDeque<usize> = VecDeque::new();
+    let mut next = 0; // the next index to enter the deque
+    for i in 0..n {
+        let hi = (i + reach).min(n - 1);
+        while next <= hi {
+            let v = src.get(next).copied().unwrap_or(empty);
+            if valued(v) {
+                while deque
+                    .back()
+                    .is_some_and(|&b| dominates(v, src.get(b).copied().unwrap_or(empty)))
+                {
+                    deque.pop_back();
+                }
+                deque.push_back(next);
+            }
+            next += 1;
+        }
+        let lo = i.saturating_sub(reach);
+        while deque.front().is_some_and(|&f| f < lo) {
+            deque.pop_front();
+        }
+        out.push(
+            deque
+                .front()
+                .and_then(|&f| src.get(f).map(|v| (*v, f)))
+                .unwrap_or((empty, i)),
+        );
+    }
+    out
 }
 
 /// Gives every cell without a value (+∞) the value of its nearest valued cell (4-neighbour
@@ -530,15 +641,18 @@ mod tests {
                         Morph::Dilate => src[k] - a * offset * offset,
                     }
                 });
-                match op {
-                    Morph::Erode => {
-                        candidates.fold(None, |b: Option<f64>, c| Some(b.map_or(c, |b| b.min(c))))
-                    }
-                    Morph::Dilate => {
-                        candidates.fold(None, |b: Option<f64>, c| Some(b.map_or(c, |b| b.max(c))))
-                    }
-                }
-                .unwrap_or(f64::INFINITY)
+                // Left to right, a candidate replaces the best only if strictly better: of
+                // equal ones (±0) the leftmost stays.
+                let better = |c: f64, b: f64| match op {
+                    Morph::Erode => c < b,
+                    Morph::Dilate => c > b,
+                };
+                candidates
+                    .fold(None, |b: Option<f64>, c| match b {
+                        Some(b) if !better(c, b) => Some(b),
+                        _ => Some(c),
+                    })
+                    .unwrap_or(f64::INFINITY)
             })
             .collect()
     }
@@ -546,9 +660,14 @@ mod tests {
     proptest! {
         #[test]
         fn morph_1d_equals_its_definition(
-            values in proptest::collection::vec(prop_oneof![Just(f64::INFINITY), -5.0f64..5.0], 1..60),
-            reach in 0usize..12,
-            a in 0.0f64..3.0,
+            // Exact ties and signed zeros included: equal candidates must resolve as the
+            // left-to-right definition does.
+            values in proptest::collection::vec(
+                prop_oneof![Just(f64::INFINITY), Just(0.0), Just(-0.0), Just(1.0), -5.0f64..5.0],
+                1..80,
+            ),
+            reach in 0usize..40,
+            a in prop_oneof![Just(0.0), Just(0.25), 0.0f64..3.0],
         ) {
             for op in [Morph::Erode, Morph::Dilate] {
                 let mut out = vec![0.0; values.len()];
