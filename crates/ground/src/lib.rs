@@ -446,11 +446,19 @@ fn morph_2d(values: &[f64], nx: usize, ny: usize, reach: usize, a: f64, op: Morp
 /// offsets that can still win: two candidates bound the result (the centre's own and that of
 /// the window's most extreme value `m`, found by a sliding-window pass), and a candidate at
 /// offset d is at best `fl(m ± fl(fl(a·d)·d))` (rounding is monotone), so the offsets where that
-/// is strictly worse than the bound are skipped. The result is bit for bit the uncut scan's
-/// (property-tested against the definition, ties and signed zeros included).
+/// is strictly worse than the bound are skipped. What remains is reduced in independent lanes
+/// (min and max of numbers do not depend on the order; only a zero's sign can, and a zero
+/// result is rescanned in order). The result is bit for bit the definition's scan
+/// (property-tested against it, ties and signed zeros included).
 fn morph_1d(src: &[f64], dst: &mut [f64], reach: usize, a: f64, op: Morph) {
     let n = src.len();
     let extremes = window_extremes(src, reach, op);
+    // The drop a·d·d per offset d = 0 ..= reach (as the definition rounds it), and reversed,
+    // so that both halves of a window are plain slices side by side with their drops.
+    let drops: Vec<f64> = (0..=reach)
+        .map(|d| candidate(0.0, d, a, Morph::Erode))
+        .collect();
+    let reversed: Vec<f64> = drops.iter().rev().copied().collect();
     for (i, (d, (bound, at))) in dst.iter_mut().zip(extremes).enumerate() {
         if !bound.is_finite() {
             // No valued cell in the window (erosion: +∞; dilation: −∞): no value.
@@ -467,41 +475,114 @@ fn morph_1d(src: &[f64], dst: &mut [f64], reach: usize, a: f64, op: Morph) {
             Morph::Dilate => candidate(centre, 0, a, op).max(reached),
         };
         let cut = useful_reach(own, bound, reach, a, op);
-        let lo = i.saturating_sub(cut);
-        let hi = (i + cut).min(n - 1);
-        let window = src.get(lo..=hi).unwrap_or(&[]);
-        *d = match op {
-            // A missing value (+∞) gives a +∞ candidate, which never wins a minimum.
-            Morph::Erode => {
-                let mut best = f64::INFINITY;
-                for (k, &v) in (lo..).zip(window) {
-                    let offset = k.abs_diff(i) as f64;
-                    let candidate = v + a * offset * offset;
-                    if candidate < best {
-                        best = candidate;
-                    }
-                }
-                best
-            }
-            Morph::Dilate => {
-                let mut best = f64::NEG_INFINITY;
-                for (k, &v) in (lo..).zip(window) {
-                    if v == f64::INFINITY {
-                        continue;
-                    }
-                    let offset = k.abs_diff(i) as f64;
-                    let candidate = v - a * offset * offset;
-                    if candidate > best {
-                        best = candidate;
-                    }
-                }
-                if best == f64::NEG_INFINITY {
-                    f64::INFINITY
-                } else {
-                    best
-                }
-            }
+        let (lo, hi) = (i.saturating_sub(cut), (i + cut).min(n - 1));
+        // Left half k = lo .. i (offsets i − lo down to 1), right half k = i ..= hi (0 up).
+        let left = src.get(lo..i).unwrap_or(&[]);
+        let left_drops = reversed.get(reach - (i - lo)..reach).unwrap_or(&[]);
+        let right = src.get(i..=hi).unwrap_or(&[]);
+        let right_drops = drops.get(..=hi - i).unwrap_or(&[]);
+        let best = better_of(
+            extreme_in_lanes(left, left_drops, op),
+            extreme_in_lanes(right, right_drops, op),
+            op,
+        );
+        *d = if best == 0.0 {
+            // ±0: equal as numbers, not as bits; the left-to-right scan decides the sign.
+            scan_in_order(src.get(lo..=hi).unwrap_or(&[]), lo, i, a, op)
+        } else if best == f64::NEG_INFINITY {
+            f64::INFINITY
+        } else {
+            best
         };
+    }
+}
+
+/// The extreme candidate of `values` with their `drops` (erosion: min of v + drop; dilation:
+/// max of v − drop over valued cells, −∞ if none), in independent lanes the compiler can
+/// vectorise. Its value equals the in-order scan's (min and max of numbers are order-free);
+/// only the sign of a zero result may differ, which the caller settles.
+fn extreme_in_lanes(values: &[f64], drops: &[f64], op: Morph) -> f64 {
+    const LANES: usize = 4;
+    let start = match op {
+        Morph::Erode => f64::INFINITY,
+        Morph::Dilate => f64::NEG_INFINITY,
+    };
+    let mut acc = [start; LANES];
+    let whole = values.chunks_exact(LANES).zip(drops.chunks_exact(LANES));
+    let rest = values
+        .chunks_exact(LANES)
+        .remainder()
+        .iter()
+        .zip(drops.chunks_exact(LANES).remainder());
+    match op {
+        Morph::Erode => {
+            for (v, d) in whole {
+                for l in 0..LANES {
+                    let c = v[l] + d[l];
+                    acc[l] = if c < acc[l] { c } else { acc[l] };
+                }
+            }
+            for (v, d) in rest {
+                let c = v + d;
+                acc[0] = if c < acc[0] { c } else { acc[0] };
+            }
+        }
+        Morph::Dilate => {
+            for (v, d) in whole {
+                for l in 0..LANES {
+                    // A missing value (+∞) is no candidate.
+                    let c = if v[l] == f64::INFINITY {
+                        f64::NEG_INFINITY
+                    } else {
+                        v[l] - d[l]
+                    };
+                    acc[l] = if c > acc[l] { c } else { acc[l] };
+                }
+            }
+            for (v, d) in rest {
+                if *v != f64::INFINITY {
+                    let c = v - d;
+                    acc[0] = if c > acc[0] { c } else { acc[0] };
+                }
+            }
+        }
+    }
+    acc.iter().fold(start, |b, &c| better_of(b, c, op))
+}
+
+/// The definition's scan over `window` (cells `lo ..`) for the cell `i`: left to right, a
+/// candidate replaces the best only if strictly better.
+fn scan_in_order(window: &[f64], lo: usize, i: usize, a: f64, op: Morph) -> f64 {
+    let mut best = match op {
+        Morph::Erode => f64::INFINITY,
+        Morph::Dilate => f64::NEG_INFINITY,
+    };
+    for (k, &v) in (lo..).zip(window) {
+        if op == Morph::Dilate && v == f64::INFINITY {
+            continue;
+        }
+        let c = candidate(v, k.abs_diff(i), a, op);
+        let better = match op {
+            Morph::Erode => c < best,
+            Morph::Dilate => c > best,
+        };
+        if better {
+            best = c;
+        }
+    }
+    if best == f64::NEG_INFINITY {
+        f64::INFINITY
+    } else {
+        best
+    }
+}
+
+/// The better of two candidates: the smaller (erosion) or larger (dilation); `a` on a tie.
+fn better_of(a: f64, b: f64, op: Morph) -> f64 {
+    match op {
+        Morph::Erode if b < a => b,
+        Morph::Dilate if b > a => b,
+        _ => a,
     }
 }
 

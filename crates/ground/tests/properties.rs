@@ -66,8 +66,11 @@ proptest! {
         let points = sample(seed, |x, y| offset + gx * x + gy * y);
         let params = GroundParams::default();
         let ground = GroundSurface::estimate(&points, &params).unwrap();
-        // A cell's low quantile lies below its centre by at most half a cell diagonal of slope.
-        let tolerance = params.cell * g * 0.75 + 1e-9;
+        // A cell's low quantile lies off the plane at its centre by at most half a cell
+        // diagonal of slope (0.71·cell·g). Interpolation between cells carries that over, but
+        // the outer half cell is extrapolated (weights 1.5 and −0.5), which can double it:
+        // 1.41·cell·g (0.75 was found too tight at an edge point, seed 5669).
+        let tolerance = params.cell * g * std::f64::consts::SQRT_2 + 1e-9;
         for p in &points {
             prop_assert!(ground.height_above(*p).abs() <= tolerance + 1e-12,
                 "{} above at {p}", ground.height_above(*p));
