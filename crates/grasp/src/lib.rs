@@ -66,9 +66,11 @@
 //! ```
 //!
 //! # Speed and determinism
-//! One radius query per pivot through a uniform grid (O(points near the pivot)), rayon across
-//! pivots ([`GraspScorer::score_all`]); every neighbourhood is visited in a fixed order, so the
-//! scores are bit-identical for any thread count.
+//! Two radius queries per pivot through a uniform grid (O(points near the pivot)): the normal's
+//! ball, then the profile's, each gathered into a per-thread buffer (runs wholly inside the
+//! ball copied whole) so that the sums run in tight loops; rayon across pivots
+//! ([`GraspScorer::score_all`]). Every neighbourhood is gathered in a fixed order (cells in key
+//! order, points sorted within a cell), so the scores are bit-identical for any thread count.
 #![forbid(unsafe_code)]
 
 mod grid;
