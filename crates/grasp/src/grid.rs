@@ -151,31 +151,6 @@ impl NeighbourGrid {
         })
     }
 
-    /// The run of the cell `k`, if it holds points.
-    #[inline]
-    fn run(&self, k: [i64; 3]) -> Option<&Run> {
-        match &self.index {
-            CellIndex::Dense {
-                origin,
-                dims,
-                cells,
-            } => {
-                let (x, y, z) = (k[0] - origin[0], k[1] - origin[1], k[2] - origin[2]);
-                if x < 0 || y < 0 || z < 0 || x >= dims[0] || y >= dims[1] || z >= dims[2] {
-                    return None;
-                }
-                let id = usize::try_from(x + dims[0] * (y + dims[1] * z)).ok()?;
-                match cells.get(id) {
-                    Some(&r) if r != EMPTY => self.runs.get(r as usize),
-                    _ => None,
-                }
-            }
-            CellIndex::Sparse { keys } => {
-                keys.binary_search(&k).ok().and_then(|r| self.runs.get(r))
-            }
-        }
-    }
-
     /// A lower bound of `(q − origin)·direction` over every point q within `radius` of
     /// `centre` (from the bounding boxes of the cells in reach; +∞ when there are none).
     pub(crate) fn lower_bound_along(
@@ -286,11 +261,12 @@ impl NeighbourGrid {
                     }
                 }
             }
-            CellIndex::Sparse { .. } => {
+            CellIndex::Sparse { keys } => {
                 for z in lo[2]..=hi[2] {
                     for y in lo[1]..=hi[1] {
                         for x in lo[0]..=hi[0] {
-                            if let Some(run) = self.run([x, y, z]) {
+                            let found = keys.binary_search(&[x, y, z]).ok();
+                            if let Some(run) = found.and_then(|r| self.runs.get(r)) {
                                 f(run);
                             }
                         }
