@@ -1,6 +1,7 @@
 //! Times `interpolate` on a real cloud as the pipeline feeds it (1 cm downsampling, terrain
 //! frame) and prints a digest of the output bits, to check that optimisations change nothing:
-//! `cargo run --release -p gtd-interp --example rocks -- [file.pcd] [runs]`.
+//! `cargo run --release -p gtd-interp --example rocks -- [file.pcd] [runs] [thesis|gtd]`
+//! (`gtd`: bounded by max_gap = `GAP_SPACINGS` point spacings, as the pipeline's method `gtd`).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 use gtd_interp::{interpolate, InterpOptions, Interpolation};
 use gtd_plane::{terrain_frame, OrientationPolicy};
@@ -23,6 +24,7 @@ fn digest(result: &Interpolation) -> u64 {
     eat(result.grid_dims.0 as u64);
     eat(result.grid_dims.1 as u64);
     eat(result.nodes_outside as u64);
+    eat(result.nodes_too_far as u64);
     hash
 }
 
@@ -36,6 +38,7 @@ fn main() {
         .into()
     });
     let runs: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(20);
+    let gtd = args.next().is_some_and(|m| m == "gtd");
     let cloud = gtd_io::read_cloud_file(std::path::Path::new(&path)).expect("readable cloud");
     let points = gtd_merge::voxel_downsample(&cloud.points, 0.01).unwrap();
     let (frame, _) = terrain_frame(&points, &OrientationPolicy::default()).unwrap();
@@ -45,7 +48,13 @@ fn main() {
     let mut last = None;
     for _ in 0..runs {
         let start = Instant::now();
-        let result = interpolate(&terrain, &InterpOptions::default()).unwrap();
+        let options = InterpOptions {
+            max_gap: gtd
+                .then(|| gtd_interp::point_spacing(&terrain).map(|s| gtd_interp::GAP_SPACINGS * s))
+                .flatten(),
+            ..InterpOptions::default()
+        };
+        let result = interpolate(&terrain, &options).unwrap();
         let elapsed = start.elapsed();
         best = best.min(elapsed);
         // The pipeline calls it once per cloud: the first (cold) call is what it pays.

@@ -278,31 +278,10 @@ pub fn interpolate(
     let (nx, ny) = (nodes_x as usize, nodes_y as usize);
     let total = nx.checked_mul(ny).ok_or(budget_error)?;
 
-    // Nodes within max_gap of an input point (x-y), marked before the vertices move into
-    // the triangulation.
-    let near = options.max_gap.map(|gap| {
-        let mut near = vec![false; total];
-        let reach = (gap / spacing).floor();
-        let gap_sq = gap * gap;
-        for v in &vertices {
-            let (px, py) = (v.position.x, v.position.y);
-            let ci = ((px - min.x) / spacing).round();
-            let cj = ((py - min.y) / spacing).round();
-            let i_range = (ci - reach - 1.0).max(0.0) as usize
-                ..=((ci + reach + 1.0).max(0.0) as usize).min(nx - 1);
-            let j_range = (cj - reach - 1.0).max(0.0) as usize
-                ..=((cj + reach + 1.0).max(0.0) as usize).min(ny - 1);
-            for j in j_range {
-                let dy = grid_coordinate(min.y, spacing, j as i64) - py;
-                for i in i_range.clone() {
-                    let dx = grid_coordinate(min.x, spacing, i as i64) - px;
-                    if dx * dx + dy * dy <= gap_sq {
-                        near[j * nx + i] = true;
-                    }
-                }
-            }
-        }
-        near
+    // Positions of the distinct points, for the max_gap fallback search below.
+    let gap = options.max_gap.map(|gap| GapTest {
+        gap_sq: gap * gap,
+        positions: vertices.iter().map(|v| v.position).collect(),
     });
 
     let triangulation = triangulate(vertices)?;
@@ -318,6 +297,8 @@ pub fn interpolate(
     let max_edge_sq = options.max_edge.map(|e| e * e);
     // NaN marks "no value yet": every interpolated z is finite, and z = 0 is a value.
     let mut z_values = vec![f64::NAN; total];
+    // Nodes that got a value but none of whose triangle's corners is within max_gap.
+    let mut undecided = Vec::new();
     for face in triangulation.inner_faces() {
         let [a, b, c] = face.vertices().map(|v| *v.data());
         if let Some(limit_sq) = max_edge_sq {
@@ -328,17 +309,18 @@ pub fn interpolate(
                 continue;
             }
         }
-        rasterize_triangle(&grid, [a, b, c], &mut z_values);
+        rasterize_triangle(
+            &grid,
+            [a, b, c],
+            gap.as_ref().map(|g| g.gap_sq),
+            &mut z_values,
+            &mut undecided,
+        );
     }
 
     let mut nodes_too_far = 0;
-    if let Some(near) = &near {
-        for (z, &is_near) in z_values.iter_mut().zip(near) {
-            if !is_near && !z.is_nan() {
-                *z = f64::NAN;
-                nodes_too_far += 1;
-            }
-        }
+    if let Some(gap) = &gap {
+        nodes_too_far = gap.drop_far_nodes(&grid, &undecided, &mut z_values);
     }
     let mut nodes = Vec::with_capacity(total.min(points.len().saturating_mul(2)));
     for (j, row) in (0_i64..).zip(z_values.chunks_exact(nx)) {
@@ -512,7 +494,17 @@ impl Axis {
 /// the candidate nodes come from where the row crosses the long edge (lowest to highest vertex)
 /// and the short edge at that height, widened by a rounding margin; only those candidates get
 /// the exact test, which alone decides.
-fn rasterize_triangle(grid: &Grid, [a, b, c]: [Vertex; 3], z_values: &mut [f64]) {
+///
+/// With `gap_sq` (method `gtd`'s max_gap, squared), a node none of whose three corners lies
+/// within the gap is pushed to `undecided` for [`GapTest::drop_far_nodes`]; a corner within it
+/// already proves the node near (almost every node: the triangles are small where there is data).
+fn rasterize_triangle(
+    grid: &Grid,
+    [a, b, c]: [Vertex; 3],
+    gap_sq: Option<f64>,
+    z_values: &mut [f64],
+    undecided: &mut Vec<usize>,
+) {
     let (pa, pb, pc) = (a.position, b.position, c.position);
     // Corners by height: bottom ≤ middle ≤ top.
     let (mut bottom, mut middle, mut top) = (pa, pb, pc);
@@ -555,7 +547,7 @@ fn rasterize_triangle(grid: &Grid, [a, b, c]: [Vertex; 3], z_values: &mut [f64])
         else {
             continue;
         };
-        for (i, slot) in (i0..).zip(slots) {
+        for ((i, index), slot) in (i0..).zip(row_start + i0 as usize..).zip(slots) {
             if !slot.is_nan() {
                 continue; // taken by an earlier triangle
             }
@@ -574,8 +566,113 @@ fn rasterize_triangle(grid: &Grid, [a, b, c]: [Vertex; 3], z_values: &mut [f64])
             let sum = weight_a + weight_b + weight_c;
             if sum > 0.0 {
                 *slot = (weight_a * a.z + weight_b * b.z + weight_c * c.z) / sum;
+                if let Some(gap_sq) = gap_sq {
+                    let near = [pa, pb, pc]
+                        .iter()
+                        .any(|q| within(q.x, q.y, p.x, p.y, gap_sq));
+                    if !near {
+                        undecided.push(index);
+                    }
+                }
             }
         }
+    }
+}
+
+/// The max_gap test of one node (x, y) against one input point (px, py): the single place that
+/// defines it, so the corner shortcut and the full search agree bit for bit.
+fn within(px: f64, py: f64, x: f64, y: f64, gap_sq: f64) -> bool {
+    let (dx, dy) = (x - px, y - py);
+    dx * dx + dy * dy <= gap_sq
+}
+
+/// Method `gtd`'s max_gap: the input positions, searched only for the nodes that the
+/// rasteriser's corner shortcut could not decide.
+struct GapTest {
+    gap_sq: f64,
+    positions: Vec<Point2<f64>>,
+}
+
+impl GapTest {
+    /// Clears the nodes of `undecided` that lie farther than the gap from every input point and
+    /// returns how many. The points are binned in square cells of at least the gap (counting
+    /// sort), so every point within the gap of a node lies in the node's cell or one of its
+    /// eight neighbours.
+    fn drop_far_nodes(&self, grid: &Grid, undecided: &[usize], z_values: &mut [f64]) -> usize {
+        let Some(&first) = self.positions.first() else {
+            return 0;
+        };
+        if undecided.is_empty() {
+            return 0;
+        }
+        let (min, max) = self.positions.iter().fold((first, first), |(lo, hi), p| {
+            (
+                Point2::new(lo.x.min(p.x), lo.y.min(p.y)),
+                Point2::new(hi.x.max(p.x), hi.y.max(p.y)),
+            )
+        });
+        // At least the gap (with a margin for the rounding of the cell indices), and coarse
+        // enough that the cells number at most about four per point and 1024 per side (a
+        // coarser cell only lengthens the search, it cannot change its answer).
+        let (width, height) = (max.x - min.x, max.y - min.y);
+        let area_cell = (width.sqrt() * height.sqrt()) / (self.positions.len() as f64).sqrt();
+        let cell = (self.gap_sq.sqrt() * (1.0 + 1e-9))
+            .max(area_cell * 0.5)
+            .max(width.max(height) / 1024.0);
+        let cells_x = (width / cell).floor() as usize + 1;
+        let cells_y = (height / cell).floor() as usize + 1;
+        let cell_of = |x: f64, y: f64| -> (i64, i64) {
+            (
+                ((x - min.x) / cell).floor() as i64,
+                ((y - min.y) / cell).floor() as i64,
+            )
+        };
+        let count = cells_x.saturating_mul(cells_y);
+        let mut starts = vec![0_usize; count + 1];
+        let keys: Vec<usize> = self
+            .positions
+            .iter()
+            .map(|p| {
+                let (ci, cj) = cell_of(p.x, p.y);
+                (cj as usize).min(cells_y - 1) * cells_x + (ci as usize).min(cells_x - 1)
+            })
+            .collect();
+        for &key in &keys {
+            starts[key + 1] += 1;
+        }
+        for k in 0..count {
+            starts[k + 1] += starts[k];
+        }
+        let mut fill = starts.clone();
+        let mut binned = vec![Point2::new(0.0, 0.0); self.positions.len()];
+        for (&key, &p) in keys.iter().zip(&self.positions) {
+            binned[fill[key]] = p;
+            fill[key] += 1;
+        }
+        let mut dropped = 0;
+        for &index in undecided {
+            let (i, j) = (index % grid.nx, index / grid.nx);
+            let (x, y) = (grid.x.coordinate(i as i64), grid.y.coordinate(j as i64));
+            let (ci, cj) = cell_of(x, y);
+            let near = (cj - 1..=cj + 1)
+                .filter(|&cy| cy >= 0 && (cy as usize) < cells_y)
+                .any(|cy| {
+                    let row = cy as usize * cells_x;
+                    let lo = (ci - 1).max(0) as usize;
+                    let hi = ((ci + 1).max(-1) + 1).min(cells_x as i64);
+                    if hi <= lo as i64 {
+                        return false;
+                    }
+                    binned[starts[row + lo]..starts[row + hi as usize]]
+                        .iter()
+                        .any(|q| within(q.x, q.y, x, y, self.gap_sq))
+                });
+            if !near {
+                z_values[index] = f64::NAN;
+                dropped += 1;
+            }
+        }
+        dropped
     }
 }
 

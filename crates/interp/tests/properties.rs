@@ -371,3 +371,51 @@ proptest! {
         prop_assert!(result.points.iter().all(|n| n.x.hypot(n.y) >= blind - gap));
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+
+    /// `max_gap` keeps exactly the nodes of the unbounded interpolation that lie within the gap
+    /// of some input point (brute force over all points), with the same z bits: the corner
+    /// shortcut and the binned search decide as the definition does.
+    #[test]
+    fn max_gap_keeps_exactly_the_near_nodes(
+        seed in 1u64..10_000,
+        count in 200usize..1500,
+        gap in 0.01f64..0.3,
+        holes in 1usize..4,
+    ) {
+        let mut rng = TestRng::new(seed);
+        let centres: Vec<(f64, f64, f64)> = (0..holes)
+            .map(|_| (rng.uniform() * 2.0, rng.uniform(), 0.1 + 0.3 * rng.uniform()))
+            .collect();
+        let mut cloud = Vec::new();
+        while cloud.len() < count {
+            let (x, y) = (rng.uniform() * 2.0, rng.uniform());
+            if centres.iter().all(|&(cx, cy, r)| (x - cx).hypot(y - cy) > r) {
+                cloud.push(DVec3::new(x, y, (4.0 * x).sin() * y));
+            }
+        }
+        let unbounded = interpolate(&cloud, &InterpOptions::default()).unwrap();
+        let bounded = interpolate(
+            &cloud,
+            &InterpOptions { max_gap: Some(gap), ..InterpOptions::default() },
+        )
+        .unwrap();
+        let gap_sq = gap * gap;
+        let expected: Vec<DVec3> = unbounded
+            .points
+            .iter()
+            .copied()
+            .filter(|n| {
+                cloud.iter().any(|p| {
+                    let (dx, dy) = (n.x - p.x, n.y - p.y);
+                    dx * dx + dy * dy <= gap_sq
+                })
+            })
+            .collect();
+        prop_assert_eq!(bounded.nodes_too_far, unbounded.points.len() - expected.len());
+        prop_assert_eq!(&bounded.points, &expected);
+        prop_assert_eq!(bounded.nodes_outside, unbounded.nodes_outside + bounded.nodes_too_far);
+    }
+}
