@@ -1,7 +1,7 @@
 //! Interpolation of occluded terrain and homogenisation onto a regular grid (SRL-GTD stage 4).
 //!
 //! Implements Sec. 2.5.3 and Sec. 3.2.2 of the thesis (Eq. 3-5, Listing A.3): the terrain-frame
-//! points are Delaunay-triangulated in x-y (spade), a regular grid is laid over their x-y
+//! points are Delaunay-triangulated in x-y, a regular grid is laid over their x-y
 //! bounding box, and each grid node gets the z of the plane through the triangle that contains
 //! it (linear, barycentric interpolation). Nodes outside the convex hull get no value and are
 //! dropped.
@@ -20,15 +20,23 @@
 //!   that a bug).
 //! * **Coincident x-y.** Points sharing an exact x-y position are merged before triangulation,
 //!   keeping the highest z, which does not depend on the input order.
-//! * **Insertion order.** The distinct points are inserted one by one along a Hilbert curve
-//!   (ties broken by x, then y), so each insertion starts next to the previous one; this is
-//!   faster than spade's bulk loader and, being a function of the point set only, keeps the
-//!   triangulation and its face order independent of the input order.
+//! * **Vertex order.** The distinct points are sorted along a Hilbert curve (ties broken by x,
+//!   then y): a function of the point set only, so the triangulation, its triangle order and
+//!   the output do not depend on the input order, and neighbouring vertices sit close in memory.
+//! * **Triangulation.** [delaunator](https://docs.rs/delaunator) (sweep-hull with exact
+//!   orientation tests, flat `triangles` arrays); on points in general position it is the
+//!   unique Delaunay triangulation, the same set of triangles as spade's incremental insertion
+//!   that the crate used before (a property test compares the two). Each triangle is rotated to
+//!   start at its lowest vertex index, so the barycentric sums are evaluated in an order that
+//!   belongs to the triangle, not to a library's face bookkeeping. Two limits of delaunator:
+//!   its in-circle test is plain floating point, so where four points are cocircular to within
+//!   rounding it may keep the other diagonal (both are valid interpolations); and points closer
+//!   than 2ε (absolute, in both x and y) to an already inserted one are left out.
 //! * **Long triangles.** Optionally ([`InterpOptions::max_edge`]), triangles with an edge longer
 //!   than a limit are not used, so large holes are not bridged.
 //!
-//! Nodes are rasterised triangle by triangle, each node taken by the first triangle in spade's
-//! face order that contains it (edges and vertices inclusive, exact orientation predicates), so
+//! Nodes are rasterised triangle by triangle, each node taken by the first triangle in the
+//! triangulation's order that contains it (edges and vertices inclusive, exact orientation predicates), so
 //! every node inside the hull is assigned exactly once and the output is bit-reproducible.
 //!
 //! ```rust
@@ -51,7 +59,6 @@
 //! ```
 
 use glam::DVec3;
-use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};
 
 /// Options of [`interpolate`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -129,7 +136,7 @@ pub enum InterpError {
     CoordinateTooLarge {
         /// Index of the first offending point.
         index: usize,
-        /// The limit (spade's `MAX_ALLOWED_VALUE`).
+        /// The limit (2²⁰¹).
         limit: f64,
     },
     /// Fewer than 3 distinct x-y positions.
@@ -183,18 +190,32 @@ pub enum InterpError {
     Triangulation(String),
 }
 
+/// Largest |x| or |y| accepted: 2²⁰¹, the limit of spade's exact predicates, kept when the
+/// crate moved to delaunator (whose `robust` predicates are exact well beyond it) so that the
+/// accepted inputs did not change.
+const MAX_ALLOWED_VALUE: f64 = 3.213_876_088_517_980_6e60;
+
+/// Coordinates of smaller magnitude (< 2⁻¹⁴², spade's lower limit) are flushed to zero.
+const MIN_ALLOWED_VALUE: f64 = 1.793_662_034_335_766e-43;
+
+/// An x-y position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Point2 {
+    x: f64,
+    y: f64,
+}
+
+impl Point2 {
+    fn new(x: f64, y: f64) -> Self {
+        Self { x, y }
+    }
+}
+
 /// A triangulation vertex: x-y position and the z to interpolate.
 #[derive(Debug, Clone, Copy)]
 struct Vertex {
-    position: Point2<f64>,
+    position: Point2,
     z: f64,
-}
-
-impl HasPosition for Vertex {
-    type Scalar = f64;
-    fn position(&self) -> Point2<f64> {
-        self.position
-    }
 }
 
 /// Interpolates terrain-frame `points` onto the regular grid of Eq. 3-5 (see the crate docs).
@@ -226,6 +247,19 @@ impl HasPosition for Vertex {
 pub fn interpolate(
     points: &[DVec3],
     options: &InterpOptions,
+) -> Result<Interpolation, InterpError> {
+    interpolate_with(points, options, triangulate)
+}
+
+/// The triangulation step of [`interpolate`]: the distinct, Hilbert-ordered vertices in, their
+/// triangles (counter-clockwise index triples) out, empty when there is none.
+type Triangulator = fn(&[Vertex]) -> Result<Vec<[usize; 3]>, InterpError>;
+
+/// [`interpolate`] with the triangulation as a parameter (the tests' spade oracle goes in here).
+fn interpolate_with(
+    points: &[DVec3],
+    options: &InterpOptions,
+    triangulate: Triangulator,
 ) -> Result<Interpolation, InterpError> {
     validate_options(options)?;
     let vertices = distinct_vertices(points)?;
@@ -284,8 +318,8 @@ pub fn interpolate(
         positions: vertices.iter().map(|v| v.position).collect(),
     });
 
-    let triangulation = triangulate(vertices)?;
-    if triangulation.num_inner_faces() == 0 {
+    let triangles = triangulate(&vertices)?;
+    if triangles.is_empty() {
         return Err(InterpError::Collinear { distinct });
     }
 
@@ -299,8 +333,12 @@ pub fn interpolate(
     let mut z_values = vec![f64::NAN; total];
     // Nodes that got a value but none of whose triangle's corners is within max_gap.
     let mut undecided = Vec::new();
-    for face in triangulation.inner_faces() {
-        let [a, b, c] = face.vertices().map(|v| *v.data());
+    for &[a, b, c] in &triangles {
+        // The indices come from the triangulation of `vertices`.
+        let (Some(&a), Some(&b), Some(&c)) = (vertices.get(a), vertices.get(b), vertices.get(c))
+        else {
+            continue;
+        };
         if let Some(limit_sq) = max_edge_sq {
             let too_long = [(a, b), (b, c), (c, a)]
                 .iter()
@@ -485,8 +523,8 @@ impl Axis {
     }
 }
 
-/// Assigns the barycentric z of triangle `[a, b, c]` (counter-clockwise, as spade returns
-/// inner faces) to every still unassigned node inside it, edges inclusive.
+/// Assigns the barycentric z of triangle `[a, b, c]` (counter-clockwise) to every still
+/// unassigned node inside it, edges inclusive.
 ///
 /// The hot loop of the interpolation: it runs once per triangle (about two per input point), and
 /// most triangles are about a grid cell in size and contain zero or one node, so the
@@ -590,7 +628,7 @@ fn within(px: f64, py: f64, x: f64, y: f64, gap_sq: f64) -> bool {
 /// rasteriser's corner shortcut could not decide.
 struct GapTest {
     gap_sq: f64,
-    positions: Vec<Point2<f64>>,
+    positions: Vec<Point2>,
 }
 
 impl GapTest {
@@ -679,7 +717,7 @@ impl GapTest {
 /// Where the horizontal line at `y` (with p.y ≤ y ≤ q.y) meets edge p–q, as an x interval: the
 /// whole edge when it is horizontal, else the crossing clamped to the edge's x extent, so the
 /// rounding error stays within a few ulps of the coordinates.
-fn edge_crossing(p: Point2<f64>, q: Point2<f64>, y: f64) -> (f64, f64) {
+fn edge_crossing(p: Point2, q: Point2, y: f64) -> (f64, f64) {
     let (x_min, x_max) = if p.x <= q.x { (p.x, q.x) } else { (q.x, p.x) };
     if p.y == q.y {
         return (x_min, x_max);
@@ -688,27 +726,65 @@ fn edge_crossing(p: Point2<f64>, q: Point2<f64>, y: f64) -> (f64, f64) {
     (x, x)
 }
 
-/// Delaunay triangulation of the distinct vertices, inserted one by one in the given (Hilbert)
-/// order. spade starts each point location at the previously inserted vertex, so with a
-/// spatially coherent order every walk is a step or two. Measured on 73 k real points: about a
-/// third fewer instructions (callgrind) and a quarter less wall time than `bulk_load`, which
-/// re-sorts by distance to the centroid and sweeps a circle; `bulk_load_stable` is slower still.
-fn triangulate(vertices: Vec<Vertex>) -> Result<DelaunayTriangulation<Vertex>, InterpError> {
-    let count = vertices.len();
-    let mut triangulation = DelaunayTriangulation::with_capacity(count, 3 * count, 2 * count);
-    for vertex in vertices {
-        triangulation
-            .insert(vertex)
-            .map_err(|e| InterpError::Triangulation(e.to_string()))?;
+/// Delaunay triangulation of the distinct vertices (delaunator's sweep-hull over flat arrays,
+/// exact orientation tests), as index triples in [`canonical_triangle`] form, in delaunator's
+/// order (a function of the vertex list, which is a function of the point set). Empty when all
+/// vertices are collinear (tested exactly, so a near-collinear set's sliver triangles are not
+/// mistaken for none).
+fn triangulate(vertices: &[Vertex]) -> Result<Vec<[usize; 3]>, InterpError> {
+    if all_collinear(vertices) {
+        return Ok(Vec::new());
     }
-    Ok(triangulation)
+    let points: Vec<delaunator::Point> = vertices
+        .iter()
+        .map(|v| delaunator::Point {
+            x: v.position.x,
+            y: v.position.y,
+        })
+        .collect();
+    let triangulation = delaunator::triangulate(&points);
+    if triangulation.triangles.is_empty() {
+        return Err(InterpError::Triangulation(format!(
+            "no triangle for {} distinct non-collinear positions",
+            vertices.len()
+        )));
+    }
+    // delaunator's triangles are clockwise in a y-up frame (its convention is y down).
+    Ok(triangulation
+        .triangles
+        .chunks_exact(3)
+        .map(|t| canonical_triangle([t[0], t[2], t[1]]))
+        .collect())
 }
 
-fn robust_coord(p: Point2<f64>) -> robust::Coord<f64> {
+/// A counter-clockwise triangle rotated to start at its lowest vertex index, so the rasteriser's
+/// floating-point sums do not depend on where a triangulation library happens to start a face.
+fn canonical_triangle([a, b, c]: [usize; 3]) -> [usize; 3] {
+    if a < b && a < c {
+        [a, b, c]
+    } else if b < c {
+        [b, c, a]
+    } else {
+        [c, a, b]
+    }
+}
+
+/// Whether every vertex lies on the line through the first two (exact orientation tests).
+fn all_collinear(vertices: &[Vertex]) -> bool {
+    let (Some(first), Some(second)) = (vertices.first(), vertices.get(1)) else {
+        return true;
+    };
+    let (p, q) = (robust_coord(first.position), robust_coord(second.position));
+    vertices
+        .iter()
+        .all(|v| robust::orient2d(p, q, robust_coord(v.position)) == 0.0)
+}
+
+fn robust_coord(p: Point2) -> robust::Coord<f64> {
     robust::Coord { x: p.x, y: p.y }
 }
 
-fn distance_sq(p: Point2<f64>, q: Point2<f64>) -> f64 {
+fn distance_sq(p: Point2, q: Point2) -> f64 {
     let (dx, dy) = (p.x - q.x, p.y - q.y);
     dx * dx + dy * dy
 }
@@ -741,10 +817,10 @@ fn distinct_vertices(points: &[DVec3]) -> Result<Vec<Vertex>, InterpError> {
         if !point.is_finite() {
             return Err(InterpError::NonFinite { index, point });
         }
-        if point.x.abs() > spade::MAX_ALLOWED_VALUE || point.y.abs() > spade::MAX_ALLOWED_VALUE {
+        if point.x.abs() > MAX_ALLOWED_VALUE || point.y.abs() > MAX_ALLOWED_VALUE {
             return Err(InterpError::CoordinateTooLarge {
                 index,
-                limit: spade::MAX_ALLOWED_VALUE,
+                limit: MAX_ALLOWED_VALUE,
             });
         }
         let position = Point2::new(flush_tiny(point.x), flush_tiny(point.y));
@@ -783,7 +859,7 @@ fn distinct_vertices(points: &[DVec3]) -> Result<Vec<Vertex>, InterpError> {
 /// Hilbert curve of order 16 over a bounding box: positions are quantised to a 65 536²
 /// lattice (far finer than the point spacing, so key ties are rare and only cost the tie-break).
 struct HilbertCurve {
-    min: Point2<f64>,
+    min: Point2,
     scale_x: f64,
     scale_y: f64,
 }
@@ -791,7 +867,7 @@ struct HilbertCurve {
 impl HilbertCurve {
     const SIDE: u32 = 1 << 16;
 
-    fn new(min: Point2<f64>, max: Point2<f64>) -> Self {
+    fn new(min: Point2, max: Point2) -> Self {
         let scale = |width: f64| {
             let scale = f64::from(Self::SIDE - 1) / width;
             if scale.is_finite() {
@@ -809,7 +885,7 @@ impl HilbertCurve {
 
     /// Index along the curve. `as u32` saturates, so rounding at the box edge cannot leave
     /// the lattice.
-    fn key(&self, p: Point2<f64>) -> u32 {
+    fn key(&self, p: Point2) -> u32 {
         let x = (((p.x - self.min.x) * self.scale_x) as u32).min(Self::SIDE - 1);
         let y = (((p.y - self.min.y) * self.scale_y) as u32).min(Self::SIDE - 1);
         hilbert_index(x, y)
@@ -864,7 +940,7 @@ fn spread_bits(v: u32) -> u32 {
 /// Maps values too small for the exact predicates (|v| < 2⁻¹⁴², spade's `MIN_ALLOWED_VALUE`)
 /// and −0 to +0, so such inputs neither fail nor form distinct duplicates.
 fn flush_tiny(value: f64) -> f64 {
-    if value.abs() < spade::MIN_ALLOWED_VALUE {
+    if value.abs() < MIN_ALLOWED_VALUE {
         0.0
     } else {
         value
@@ -1009,6 +1085,138 @@ mod tests {
             assert_eq!(hilbert_index(x, y), hilbert_reference(x, y), "({x}, {y})");
         }
         assert_eq!(hilbert_index(0xFFFF, 0), u32::MAX);
+    }
+
+    /// The test oracle: spade's incremental Delaunay triangulation, as the crate computed it
+    /// before delaunator (vertices inserted in the given Hilbert order). `canonical`: each face
+    /// in [`canonical_triangle`] form; otherwise as spade's face handle lists it (the previous
+    /// implementation's rotation).
+    fn spade_triangles(
+        vertices: &[Vertex],
+        canonical: bool,
+    ) -> Result<Vec<[usize; 3]>, InterpError> {
+        use spade::{DelaunayTriangulation, Triangulation};
+        #[derive(Clone, Copy)]
+        struct Position(f64, f64);
+        impl spade::HasPosition for Position {
+            type Scalar = f64;
+            fn position(&self) -> spade::Point2<f64> {
+                spade::Point2::new(self.0, self.1)
+            }
+        }
+        let mut triangulation = DelaunayTriangulation::<Position>::new();
+        for v in vertices {
+            triangulation
+                .insert(Position(v.position.x, v.position.y))
+                .map_err(|e| InterpError::Triangulation(e.to_string()))?;
+        }
+        Ok(triangulation
+            .inner_faces()
+            .map(|face| {
+                let t = face.vertices().map(|v| v.fix().index());
+                if canonical {
+                    canonical_triangle(t)
+                } else {
+                    t
+                }
+            })
+            .collect())
+    }
+
+    fn spade_canonical(vertices: &[Vertex]) -> Result<Vec<[usize; 3]>, InterpError> {
+        spade_triangles(vertices, true)
+    }
+
+    fn spade_as_before(vertices: &[Vertex]) -> Result<Vec<[usize; 3]>, InterpError> {
+        spade_triangles(vertices, false)
+    }
+
+    /// Random points in general position: uniform doubles (exact collinear or cocircular
+    /// quadruples have probability zero), optionally with a random z-surface.
+    fn random_points() -> impl Strategy<Value = Vec<DVec3>> {
+        (
+            prop::collection::vec((-3.0..3.0_f64, -2.0..2.0_f64, -1.0..1.0_f64), 3..400),
+            0.1..1000.0_f64,
+        )
+            .prop_map(|(points, scale)| {
+                points
+                    .into_iter()
+                    .map(|(x, y, z)| DVec3::new(x * scale, y * scale, z * scale))
+                    .collect()
+            })
+    }
+
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+
+        /// delaunator's triangulation equals spade's as a set of triangles.
+        #[test]
+        fn triangulation_equals_spade(points in random_points()) {
+            let vertices = distinct_vertices(&points).unwrap();
+            let mut ours = triangulate(&vertices).unwrap();
+            let mut oracle = spade_canonical(&vertices).unwrap();
+            ours.sort_unstable();
+            oracle.sort_unstable();
+            prop_assert_eq!(ours, oracle);
+        }
+
+        /// The interpolated grid equals the spade-based one bit for bit when the faces are
+        /// rotated alike, and agrees with the previous implementation (spade's own rotation) to
+        /// a few units in the last place: only the summation order of the barycentric sum
+        /// differs.
+        #[test]
+        fn grid_equals_spade_based_one(
+            points in random_points(),
+            spacing_fraction in 0.002..0.05_f64,
+            max_edge in prop::option::of(0.05..2.0_f64),
+            max_gap in prop::option::of(0.02..1.0_f64),
+        ) {
+            let scale = points.iter().fold(0.0_f64, |m, p| m.max(p.x.abs()).max(p.y.abs()));
+            let options = InterpOptions {
+                spacing: Some(spacing_fraction * scale),
+                max_edge: max_edge.map(|e| e * scale),
+                max_gap: max_gap.map(|g| g * scale),
+                ..InterpOptions::default()
+            };
+            let ours = interpolate(&points, &options);
+            let oracle = interpolate_with(&points, &options, spade_canonical);
+            prop_assert_eq!(&ours, &oracle);
+            let before = interpolate_with(&points, &options, spade_as_before);
+            if let (Ok(ours), Ok(before)) = (ours, before) {
+                prop_assert_eq!(ours.points.len(), before.points.len());
+                prop_assert_eq!(ours.nodes_too_far, before.nodes_too_far);
+                let z_scale = points.iter().fold(0.0_f64, |m, p| m.max(p.z.abs()));
+                for (a, b) in ours.points.iter().zip(&before.points) {
+                    prop_assert_eq!((a.x, a.y), (b.x, b.y));
+                    prop_assert!((a.z - b.z).abs() <= 8.0 * f64::EPSILON * z_scale, "{a} vs {b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn canonical_rotation_starts_at_the_lowest_index() {
+        for t in [[3, 5, 9], [5, 9, 3], [9, 3, 5]] {
+            assert_eq!(canonical_triangle(t), [3, 5, 9]);
+        }
+        assert_eq!(canonical_triangle([7, 2, 4]), [2, 4, 7]);
+    }
+
+    #[test]
+    fn exactly_collinear_points_have_no_triangle() {
+        // Exactly on the line y = x, with a non-degenerate bounding box.
+        let points: Vec<DVec3> = (0..50)
+            .map(|k| {
+                let t = f64::from(k) * 0.1;
+                DVec3::new(t, t, 0.0)
+            })
+            .collect();
+        assert_eq!(
+            interpolate(&points, &InterpOptions::default()),
+            Err(InterpError::Collinear { distinct: 50 })
+        );
     }
 
     #[test]
