@@ -412,17 +412,34 @@ pub fn point_spacing(points: &[DVec3]) -> Option<f64> {
         return None;
     }
     let nx = (wx / cell).floor() as u64 + 1;
-    let mut cells: Vec<u64> = points
-        .iter()
-        .map(|p| {
-            let i = ((p.x - min.x) / cell) as u64;
-            let j = ((p.y - min.y) / cell) as u64;
-            j * nx + i
-        })
-        .collect();
-    cells.sort_unstable();
-    cells.dedup();
-    Some((cells.len() as f64 * cell * cell / points.len() as f64).sqrt())
+    let ny = (wy / cell).floor() as u64 + 1;
+    let cell_of = |p: &DVec3| {
+        let i = ((p.x - min.x) / cell) as u64;
+        let j = ((p.y - min.y) / cell) as u64;
+        j * nx + i
+    };
+    // Occupied cells counted in a bitmap when it is small (about N·5/12 cells on a compact
+    // cloud), else by sorting the cell indices; both count the same distinct cells.
+    let occupied = match usize::try_from(nx.saturating_mul(ny)) {
+        Ok(cells) if cells <= 64 * points.len() => {
+            let mut bits = vec![0_u64; cells / 64 + 1];
+            for p in points {
+                let k = cell_of(p);
+                // k < nx·ny: the quotients are at most the floors that gave nx and ny.
+                if let Some(word) = bits.get_mut((k / 64) as usize) {
+                    *word |= 1 << (k % 64);
+                }
+            }
+            bits.iter().map(|w| w.count_ones() as usize).sum::<usize>()
+        }
+        _ => {
+            let mut cells: Vec<u64> = points.iter().map(cell_of).collect();
+            cells.sort_unstable();
+            cells.dedup();
+            cells.len()
+        }
+    };
+    Some((occupied as f64 * cell * cell / points.len() as f64).sqrt())
 }
 
 /// Method `gtd`: interpolation nodes farther than this many [`point_spacing`]s from every
@@ -528,10 +545,10 @@ impl Axis {
 ///
 /// The hot loop of the interpolation: it runs once per triangle (about two per input point), and
 /// most triangles are about a grid cell in size and contain zero or one node, so the
-/// per-triangle and per-row work is what counts. The rows come from the y extent; in each row
-/// the candidate nodes come from where the row crosses the long edge (lowest to highest vertex)
-/// and the short edge at that height, widened by a rounding margin; only those candidates get
-/// the exact test, which alone decides.
+/// per-triangle work is what counts. A triangle whose bounding box holds at most
+/// [`SMALL_BOX_NODES`] nodes tests all of them; a larger one takes, per row, the candidates
+/// between the row's crossings of its edges (widened by a rounding margin). Either way the
+/// exact orientation test alone decides, so the result does not depend on the candidates.
 ///
 /// With `gap_sq` (method `gtd`'s max_gap, squared), a node none of whose three corners lies
 /// within the gap is pushed to `undecided` for [`GapTest::drop_far_nodes`]; a corner within it
@@ -544,7 +561,74 @@ fn rasterize_triangle(
     undecided: &mut Vec<usize>,
 ) {
     let (pa, pb, pc) = (a.position, b.position, c.position);
-    // Corners by height: bottom ≤ middle ≤ top.
+    let (y_lo, y_hi) = (pa.y.min(pb.y).min(pc.y), pa.y.max(pb.y).max(pc.y));
+    let (j0, j1) = grid.y.range(y_lo, y_hi);
+    if j0 > j1 {
+        return; // between two rows
+    }
+    let x_lo = pa.x.min(pb.x).min(pc.x);
+    let x_hi = pa.x.max(pb.x).max(pc.x);
+    let (ra, rb, rc) = (robust_coord(pa), robust_coord(pb), robust_coord(pc));
+    // One candidate node: the exact test alone decides, so which candidates a triangle visits
+    // (bounding box or row spans) cannot change the result.
+    let mut visit = |i: i64, y: f64, index: usize, slot: &mut f64| {
+        if !slot.is_nan() {
+            return; // taken by an earlier triangle
+        }
+        let p = robust::Coord {
+            x: grid.x.coordinate(i),
+            y,
+        };
+        // Exact-sign orientations: twice the signed areas of the sub-triangles opposite each
+        // vertex, i.e. unnormalised barycentric weights (≥ 0 inside, edges inclusive).
+        let weight_a = robust::orient2d(rb, rc, p);
+        if weight_a < 0.0 {
+            return;
+        }
+        let weight_b = robust::orient2d(rc, ra, p);
+        if weight_b < 0.0 {
+            return;
+        }
+        let weight_c = robust::orient2d(ra, rb, p);
+        if weight_c < 0.0 {
+            return;
+        }
+        let sum = weight_a + weight_b + weight_c;
+        if sum > 0.0 {
+            *slot = (weight_a * a.z + weight_b * b.z + weight_c * c.z) / sum;
+            if let Some(gap_sq) = gap_sq {
+                let near = [pa, pb, pc]
+                    .iter()
+                    .any(|q| within(q.x, q.y, p.x, p.y, gap_sq));
+                if !near {
+                    undecided.push(index);
+                }
+            }
+        }
+    };
+    // Most triangles are about a grid cell in size: test every node of the bounding box.
+    let (i0, i1) = grid.x.range(x_lo, x_hi);
+    if i0 > i1 {
+        return; // between two columns
+    }
+    if (i1 - i0 + 1) * (j1 - j0 + 1) <= SMALL_BOX_NODES {
+        for j in j0..=j1 {
+            let y = grid.y.coordinate(j);
+            // 0 ≤ i0 ≤ i1 ≤ x.last and 0 ≤ j ≤ y.last, so the casts and the slice are in range.
+            let row_start = j as usize * grid.nx;
+            let first = row_start + i0 as usize;
+            let Some(slots) = z_values.get_mut(first..=row_start + i1 as usize) else {
+                continue;
+            };
+            for ((i, index), slot) in (i0..).zip(first..).zip(slots) {
+                visit(i, y, index, slot);
+            }
+        }
+        return;
+    }
+    // Larger ones (bridging holes): per row, the candidates come from where the row crosses the
+    // long edge (lowest to highest vertex) and the short edge at that height, widened by a
+    // rounding margin.
     let (mut bottom, mut middle, mut top) = (pa, pb, pc);
     if middle.y < bottom.y {
         std::mem::swap(&mut middle, &mut bottom);
@@ -555,13 +639,6 @@ fn rasterize_triangle(
             std::mem::swap(&mut middle, &mut bottom);
         }
     }
-    let (j0, j1) = grid.y.range(bottom.y, top.y);
-    if j0 > j1 {
-        return; // between two rows
-    }
-    let x_lo = pa.x.min(pb.x).min(pc.x);
-    let x_hi = pa.x.max(pb.x).max(pc.x);
-    let (ra, rb, rc) = (robust_coord(pa), robust_coord(pb), robust_coord(pc));
     // Rounding bound for the row spans below (a few ulps of the coordinates, generously).
     let margin = 1e-12 * ((x_hi - x_lo) + x_lo.abs() + x_hi.abs());
     for j in j0..=j1 {
@@ -581,41 +658,19 @@ fn rasterize_triangle(
         }
         // 0 ≤ i0 ≤ i1 ≤ x.last and 0 ≤ j ≤ y.last, so the casts and the slice are in range.
         let row_start = j as usize * grid.nx;
-        let Some(slots) = z_values.get_mut(row_start + i0 as usize..=row_start + i1 as usize)
-        else {
+        let first = row_start + i0 as usize;
+        let Some(slots) = z_values.get_mut(first..=row_start + i1 as usize) else {
             continue;
         };
-        for ((i, index), slot) in (i0..).zip(row_start + i0 as usize..).zip(slots) {
-            if !slot.is_nan() {
-                continue; // taken by an earlier triangle
-            }
-            let p = robust::Coord {
-                x: grid.x.coordinate(i),
-                y,
-            };
-            // Exact-sign orientations: twice the signed areas of the sub-triangles opposite
-            // each vertex, i.e. unnormalised barycentric weights (≥ 0 inside, edges inclusive).
-            let weight_a = robust::orient2d(rb, rc, p);
-            let weight_b = robust::orient2d(rc, ra, p);
-            let weight_c = robust::orient2d(ra, rb, p);
-            if weight_a < 0.0 || weight_b < 0.0 || weight_c < 0.0 {
-                continue;
-            }
-            let sum = weight_a + weight_b + weight_c;
-            if sum > 0.0 {
-                *slot = (weight_a * a.z + weight_b * b.z + weight_c * c.z) / sum;
-                if let Some(gap_sq) = gap_sq {
-                    let near = [pa, pb, pc]
-                        .iter()
-                        .any(|q| within(q.x, q.y, p.x, p.y, gap_sq));
-                    if !near {
-                        undecided.push(index);
-                    }
-                }
-            }
+        for ((i, index), slot) in (i0..).zip(first..).zip(slots) {
+            visit(i, y, index, slot);
         }
     }
 }
+
+/// Bounding boxes of at most this many grid nodes are tested node by node; larger triangles
+/// get the row spans.
+const SMALL_BOX_NODES: i64 = 12;
 
 /// The max_gap test of one node (x, y) against one input point (px, py): the single place that
 /// defines it, so the corner shortcut and the full search agree bit for bit.
@@ -832,14 +887,20 @@ fn distinct_vertices(points: &[DVec3]) -> Result<Vec<Vertex>, InterpError> {
         });
     }
     let curve = HilbertCurve::new(min, max);
-    let mut keyed: Vec<(u32, Vertex)> = vertices
-        .into_iter()
-        .map(|v| (curve.key(v.position), v))
+    // Sorted by the key alone (a radix sort of key·2³² + index, three 11-bit passes); only
+    // the rare runs of equal keys are then ordered by position (highest z first within a
+    // position), which makes the order a function of the point set.
+    let keys: Vec<u64> = (0_u64..)
+        .zip(&vertices)
+        .map(|(index, v)| (u64::from(curve.key(v.position)) << 32) | index)
         .collect();
-    // Sorting by the key alone is a cheap integer comparison per step; only the rare runs of
-    // equal keys are then ordered by position (highest z first within a position), which makes
-    // the order a function of the point set.
-    keyed.sort_unstable_by_key(|&(key, _)| key);
+    let mut keyed: Vec<(u32, Vertex)> = radix_sort_high_half(keys)
+        .into_iter()
+        .filter_map(|k| {
+            let vertex = *vertices.get((k & u64::from(u32::MAX)) as usize)?;
+            Some(((k >> 32) as u32, vertex))
+        })
+        .collect();
     for run in keyed.chunk_by_mut(|p, q| p.0 == q.0) {
         if run.len() > 1 {
             run.sort_unstable_by(|(_, p), (_, q)| {
@@ -854,6 +915,31 @@ fn distinct_vertices(points: &[DVec3]) -> Result<Vec<Vertex>, InterpError> {
     // Equal positions have equal keys, so duplicates are adjacent now.
     keyed.dedup_by(|later, kept| later.1.position == kept.1.position);
     Ok(keyed.into_iter().map(|(_, v)| v).collect())
+}
+
+/// Sorts by the upper 32 bits, stably (LSD radix sort, three passes of 11, 11 and 10 bits).
+fn radix_sort_high_half(mut values: Vec<u64>) -> Vec<u64> {
+    let mut scratch = vec![0_u64; values.len()];
+    for (shift, bits) in [(32, 11), (43, 11), (54, 10)] {
+        let mask = (1_u64 << bits) - 1;
+        let mut starts = [0_usize; 2049];
+        for &v in &values {
+            starts[((v >> shift) & mask) as usize + 1] += 1;
+        }
+        for d in 0..2048 {
+            starts[d + 1] += starts[d];
+        }
+        for &v in &values {
+            let digit = ((v >> shift) & mask) as usize;
+            // starts[digit] < values.len() = scratch.len() for every value still to place.
+            if let Some(slot) = scratch.get_mut(starts[digit]) {
+                *slot = v;
+            }
+            starts[digit] += 1;
+        }
+        std::mem::swap(&mut values, &mut scratch);
+    }
+    values
 }
 
 /// Hilbert curve of order 16 over a bounding box: positions are quantised to a 65 536²
@@ -1194,6 +1280,28 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn radix_sort_is_a_stable_sort_by_the_high_half() {
+        let mut state = 3_u64;
+        let values: Vec<u64> = (0..5000_u64)
+            .map(|index| {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1);
+                // Few distinct keys in the low range too, so ties are common.
+                let key = if index % 3 == 0 {
+                    state >> 60
+                } else {
+                    state >> 32
+                };
+                (key << 32) | index
+            })
+            .collect();
+        let mut expected = values.clone();
+        expected.sort_by_key(|v| v >> 32); // stable
+        assert_eq!(radix_sort_high_half(values), expected);
     }
 
     #[test]

@@ -419,3 +419,29 @@ proptest! {
         prop_assert_eq!(bounded.nodes_outside, unbounded.nodes_outside + bounded.nodes_too_far);
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// `point_spacing` follows its definition (distinct occupied cells of twice the Eq. 3-5
+    /// spacing, counted here with a set), on compact clouds and on thin strips alike.
+    #[test]
+    fn point_spacing_counts_the_occupied_cells(
+        seed in 1u64..10_000,
+        count in 3usize..3000,
+        aspect in prop::sample::select(vec![1.0, 0.3, 1e-3, 1e-7]),
+    ) {
+        let mut rng = TestRng::new(seed);
+        let cloud: Vec<DVec3> = (0..count)
+            .map(|_| DVec3::new(rng.uniform() * 2.0, rng.uniform() * 2.0 * aspect, 0.0))
+            .collect();
+        let (min_x, min_y, max_x, max_y) = bbox(&cloud);
+        let cell = eq_3_5_spacing(cloud.len(), max_x - min_x, max_y - min_y) * 2.0;
+        let cells: BTreeSet<(u64, u64)> = cloud
+            .iter()
+            .map(|p| (((p.x - min_x) / cell) as u64, ((p.y - min_y) / cell) as u64))
+            .collect();
+        let expected = (cells.len() as f64 * cell * cell / cloud.len() as f64).sqrt();
+        prop_assert_eq!(gtd_interp::point_spacing(&cloud), Some(expected));
+    }
+}
