@@ -59,6 +59,7 @@
 //! ```
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 /// Options of [`interpolate`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -331,30 +332,51 @@ fn interpolate_with(
     let max_edge_sq = options.max_edge.map(|e| e * e);
     // NaN marks "no value yet": every interpolated z is finite, and z = 0 is a value.
     let mut z_values = vec![f64::NAN; total];
+    // The rows are split into one band per thread; each band takes the triangles in the same
+    // order and writes only its own rows, so every node still gets the value of the first
+    // triangle containing it, whatever the number of bands.
+    let rows_per_band = ny.div_ceil(rayon::current_num_threads().clamp(1, ny));
+    let gap_sq = gap.as_ref().map(|g| g.gap_sq);
     // Nodes that got a value but none of whose triangle's corners is within max_gap.
-    let mut undecided = Vec::new();
-    for &[a, b, c] in &triangles {
-        // The indices come from the triangulation of `vertices`.
-        let (Some(&a), Some(&b), Some(&c)) = (vertices.get(a), vertices.get(b), vertices.get(c))
-        else {
-            continue;
-        };
-        if let Some(limit_sq) = max_edge_sq {
-            let too_long = [(a, b), (b, c), (c, a)]
-                .iter()
-                .any(|(p, q)| distance_sq(p.position, q.position) > limit_sq);
-            if too_long {
-                continue;
+    let undecided: Vec<usize> = z_values
+        .par_chunks_mut(rows_per_band * nx)
+        .enumerate()
+        .flat_map_iter(|(band_index, z)| {
+            let first_row = (band_index * rows_per_band) as i64;
+            let mut band = Band {
+                first_row,
+                last_row: first_row + (z.len() / nx) as i64 - 1,
+                z,
+                undecided: Vec::new(),
+            };
+            let (y_first, y_last) = (
+                grid.y.coordinate(band.first_row),
+                grid.y.coordinate(band.last_row),
+            );
+            for &[a, b, c] in &triangles {
+                // The indices come from the triangulation of `vertices`.
+                let (Some(&a), Some(&b), Some(&c)) =
+                    (vertices.get(a), vertices.get(b), vertices.get(c))
+                else {
+                    continue;
+                };
+                let (ya, yb, yc) = (a.position.y, b.position.y, c.position.y);
+                if ya.max(yb).max(yc) < y_first || ya.min(yb).min(yc) > y_last {
+                    continue; // no row of this band crosses the triangle
+                }
+                if let Some(limit_sq) = max_edge_sq {
+                    let too_long = [(a, b), (b, c), (c, a)]
+                        .iter()
+                        .any(|(p, q)| distance_sq(p.position, q.position) > limit_sq);
+                    if too_long {
+                        continue;
+                    }
+                }
+                rasterize_triangle(&grid, [a, b, c], gap_sq, &mut band);
             }
-        }
-        rasterize_triangle(
-            &grid,
-            [a, b, c],
-            gap.as_ref().map(|g| g.gap_sq),
-            &mut z_values,
-            &mut undecided,
-        );
-    }
+            band.undecided
+        })
+        .collect();
 
     let mut nodes_too_far = 0;
     if let Some(gap) = &gap {
@@ -553,19 +575,17 @@ impl Axis {
 /// With `gap_sq` (method `gtd`'s max_gap, squared), a node none of whose three corners lies
 /// within the gap is pushed to `undecided` for [`GapTest::drop_far_nodes`]; a corner within it
 /// already proves the node near (almost every node: the triangles are small where there is data).
-fn rasterize_triangle(
-    grid: &Grid,
-    [a, b, c]: [Vertex; 3],
-    gap_sq: Option<f64>,
-    z_values: &mut [f64],
-    undecided: &mut Vec<usize>,
-) {
+fn rasterize_triangle(grid: &Grid, [a, b, c]: [Vertex; 3], gap_sq: Option<f64>, band: &mut Band) {
     let (pa, pb, pc) = (a.position, b.position, c.position);
     let (y_lo, y_hi) = (pa.y.min(pb.y).min(pc.y), pa.y.max(pb.y).max(pc.y));
     let (j0, j1) = grid.y.range(y_lo, y_hi);
+    let (j0, j1) = (j0.max(band.first_row), j1.min(band.last_row));
     if j0 > j1 {
-        return; // between two rows
+        return; // between two rows, or outside the band
     }
+    let (z_values, undecided) = (&mut *band.z, &mut band.undecided);
+    // Index of the band's first node in the whole grid.
+    let band_start = band.first_row as usize * grid.nx;
     let x_lo = pa.x.min(pb.x).min(pc.x);
     let x_hi = pa.x.max(pb.x).max(pc.x);
     let (ra, rb, rc) = (robust_coord(pa), robust_coord(pb), robust_coord(pc));
@@ -595,7 +615,11 @@ fn rasterize_triangle(
         }
         let sum = weight_a + weight_b + weight_c;
         if sum > 0.0 {
-            *slot = (weight_a * a.z + weight_b * b.z + weight_c * c.z) / sum;
+            *slot = if weight_a == 0.0 || weight_b == 0.0 || weight_c == 0.0 {
+                boundary_z([a, b, c], [weight_a, weight_b, weight_c], p)
+            } else {
+                (weight_a * a.z + weight_b * b.z + weight_c * c.z) / sum
+            };
             if let Some(gap_sq) = gap_sq {
                 let near = [pa, pb, pc]
                     .iter()
@@ -614,13 +638,14 @@ fn rasterize_triangle(
     if (i1 - i0 + 1) * (j1 - j0 + 1) <= SMALL_BOX_NODES {
         for j in j0..=j1 {
             let y = grid.y.coordinate(j);
-            // 0 ≤ i0 ≤ i1 ≤ x.last and 0 ≤ j ≤ y.last, so the casts and the slice are in range.
-            let row_start = j as usize * grid.nx;
+            // 0 ≤ i0 ≤ i1 ≤ x.last and the band's rows ≤ j ≤ y.last: the casts and the slice
+            // are in range.
+            let row_start = (j - band.first_row) as usize * grid.nx;
             let first = row_start + i0 as usize;
             let Some(slots) = z_values.get_mut(first..=row_start + i1 as usize) else {
                 continue;
             };
-            for ((i, index), slot) in (i0..).zip(first..).zip(slots) {
+            for ((i, index), slot) in (i0..).zip(band_start + first..).zip(slots) {
                 visit(i, y, index, slot);
             }
         }
@@ -656,16 +681,54 @@ fn rasterize_triangle(
         if i0 > i1 {
             continue;
         }
-        // 0 ≤ i0 ≤ i1 ≤ x.last and 0 ≤ j ≤ y.last, so the casts and the slice are in range.
-        let row_start = j as usize * grid.nx;
+        // As above: in range.
+        let row_start = (j - band.first_row) as usize * grid.nx;
         let first = row_start + i0 as usize;
         let Some(slots) = z_values.get_mut(first..=row_start + i1 as usize) else {
             continue;
         };
-        for ((i, index), slot) in (i0..).zip(first..).zip(slots) {
+        for ((i, index), slot) in (i0..).zip(band_start + first..).zip(slots) {
             visit(i, y, index, slot);
         }
     }
+}
+
+/// The z of a node on the boundary of a triangle (some exact weight is 0): the vertex's own z
+/// at a vertex, else linear along the edge between its ends taken in position order. Both
+/// depend on the vertex or edge alone, so the value does not depend on which of the triangles
+/// sharing it is rasterised first.
+fn boundary_z(corners: [Vertex; 3], weights: [f64; 3], p: robust::Coord<f64>) -> f64 {
+    let on: Vec<Vertex> = corners
+        .iter()
+        .zip(weights)
+        .filter(|&(_, w)| w != 0.0)
+        .map(|(&v, _)| v)
+        .collect();
+    match on.as_slice() {
+        [v] => v.z,
+        [u, v] => {
+            let (u, v) = if (u.position.x, u.position.y) < (v.position.x, v.position.y) {
+                (u, v)
+            } else {
+                (v, u)
+            };
+            let (dx, dy) = (v.position.x - u.position.x, v.position.y - u.position.y);
+            let t = ((p.x - u.position.x) * dx + (p.y - u.position.y) * dy) / (dx * dx + dy * dy);
+            u.z + t * (v.z - u.z)
+        }
+        // Not reached: the caller has a positive weight sum and at least one zero weight.
+        _ => f64::NAN,
+    }
+}
+
+/// Rows `first_row..=last_row` of the grid, rasterised by one thread.
+struct Band<'a> {
+    first_row: i64,
+    last_row: i64,
+    /// The band's z values (its rows of the row-major grid).
+    z: &'a mut [f64],
+    /// Grid indices of the band's nodes for [`GapTest::drop_far_nodes`].
+    undecided: Vec<usize>,
 }
 
 /// Bounding boxes of at most this many grid nodes are tested node by node; larger triangles
@@ -1302,6 +1365,45 @@ mod tests {
         let mut expected = values.clone();
         expected.sort_by_key(|v| v >> 32); // stable
         assert_eq!(radix_sort_high_half(values), expected);
+    }
+
+    fn reversed_order(vertices: &[Vertex]) -> Result<Vec<[usize; 3]>, InterpError> {
+        triangulate(vertices).map(|mut triangles| {
+            triangles.reverse();
+            triangles
+        })
+    }
+
+    /// The bottom-left point is the grid origin, a node at a vertex shared by two triangles;
+    /// nodes on shared edges are just as ambiguous. Their values must not depend on which
+    /// triangle comes first (a proptest shrink found the origin node 1 ulp apart).
+    #[test]
+    fn boundary_nodes_do_not_depend_on_the_triangle_order() {
+        let points = [
+            DVec3::new(0.086_566_008_957_697_34, -0.155_136_195_869_718_58, 0.0),
+            DVec3::new(0.112_405_052_824_613_1, 0.0, 0.0),
+            DVec3::new(
+                -0.277_181_883_305_762_9,
+                -0.190_236_902_576_909_34,
+                -0.051_667_832_284_734_33,
+            ),
+            DVec3::new(-0.132_980_076_560_291_62, -0.081_229_382_448_085_97, 0.0),
+            DVec3::new(0.0, 0.065_966_607_353_356_8, 0.0),
+        ];
+        let options = InterpOptions {
+            spacing: Some(0.002 * 0.277_181_883_305_762_9),
+            ..InterpOptions::default()
+        };
+        let ours = interpolate(&points, &options).unwrap();
+        assert_eq!(ours.points[0], points[2]);
+        assert_eq!(
+            interpolate_with(&points, &options, reversed_order).unwrap(),
+            ours
+        );
+        assert_eq!(
+            interpolate_with(&points, &options, spade_canonical).unwrap(),
+            ours
+        );
     }
 
     #[test]
