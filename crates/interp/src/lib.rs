@@ -36,8 +36,12 @@
 //!   than a limit are not used, so large holes are not bridged.
 //!
 //! Nodes are rasterised triangle by triangle, each node taken by the first triangle in the
-//! triangulation's order that contains it (edges and vertices inclusive, exact orientation predicates), so
-//! every node inside the hull is assigned exactly once and the output is bit-reproducible.
+//! triangulation's order that contains it (edges and vertices inclusive, exact orientation
+//! predicates), so every node inside the hull is assigned exactly once and the output is
+//! bit-reproducible. A node exactly on an edge or at a vertex gets a value of that edge (linear
+//! between its ends) or vertex (its z) alone, so it does not depend on which triangle sharing it
+//! comes first. The rows are split into one band per thread; each band takes the triangles in
+//! the same order, so the result does not depend on the number of threads.
 //!
 //! ```rust
 //! use glam::DVec3;
