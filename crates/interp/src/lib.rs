@@ -40,8 +40,7 @@
 //! predicates), so every node inside the hull is assigned exactly once and the output is
 //! bit-reproducible. A node exactly on an edge or at a vertex gets a value of that edge (linear
 //! between its ends) or vertex (its z) alone, so it does not depend on which triangle sharing it
-//! comes first. The rows are split into one band per thread; each band takes the triangles in
-//! the same order, so the result does not depend on the number of threads.
+//! comes first.
 //!
 //! ```rust
 //! use glam::DVec3;
@@ -63,7 +62,6 @@
 //! ```
 
 use glam::DVec3;
-use rayon::prelude::*;
 
 /// Options of [`interpolate`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -336,51 +334,25 @@ fn interpolate_with(
     let max_edge_sq = options.max_edge.map(|e| e * e);
     // NaN marks "no value yet": every interpolated z is finite, and z = 0 is a value.
     let mut z_values = vec![f64::NAN; total];
-    // The rows are split into one band per thread; each band takes the triangles in the same
-    // order and writes only its own rows, so every node still gets the value of the first
-    // triangle containing it, whatever the number of bands.
-    let rows_per_band = ny.div_ceil(rayon::current_num_threads().clamp(1, ny));
     let gap_sq = gap.as_ref().map(|g| g.gap_sq);
     // Nodes that got a value but none of whose triangle's corners is within max_gap.
-    let undecided: Vec<usize> = z_values
-        .par_chunks_mut(rows_per_band * nx)
-        .enumerate()
-        .flat_map_iter(|(band_index, z)| {
-            let first_row = (band_index * rows_per_band) as i64;
-            let mut band = Band {
-                first_row,
-                last_row: first_row + (z.len() / nx) as i64 - 1,
-                z,
-                undecided: Vec::new(),
-            };
-            let (y_first, y_last) = (
-                grid.y.coordinate(band.first_row),
-                grid.y.coordinate(band.last_row),
-            );
-            for &[a, b, c] in &triangles {
-                // The indices come from the triangulation of `vertices`.
-                let (Some(&a), Some(&b), Some(&c)) =
-                    (vertices.get(a), vertices.get(b), vertices.get(c))
-                else {
-                    continue;
-                };
-                let (ya, yb, yc) = (a.position.y, b.position.y, c.position.y);
-                if ya.max(yb).max(yc) < y_first || ya.min(yb).min(yc) > y_last {
-                    continue; // no row of this band crosses the triangle
-                }
-                if let Some(limit_sq) = max_edge_sq {
-                    let too_long = [(a, b), (b, c), (c, a)]
-                        .iter()
-                        .any(|(p, q)| distance_sq(p.position, q.position) > limit_sq);
-                    if too_long {
-                        continue;
-                    }
-                }
-                rasterize_triangle(&grid, [a, b, c], gap_sq, &mut band);
+    let mut undecided = Vec::new();
+    for &[a, b, c] in &triangles {
+        // The indices come from the triangulation of `vertices`.
+        let (Some(&a), Some(&b), Some(&c)) = (vertices.get(a), vertices.get(b), vertices.get(c))
+        else {
+            continue;
+        };
+        if let Some(limit_sq) = max_edge_sq {
+            let too_long = [(a, b), (b, c), (c, a)]
+                .iter()
+                .any(|(p, q)| distance_sq(p.position, q.position) > limit_sq);
+            if too_long {
+                continue;
             }
-            band.undecided
-        })
-        .collect();
+        }
+        rasterize_triangle(&grid, [a, b, c], gap_sq, &mut z_values, &mut undecided);
+    }
 
     let mut nodes_too_far = 0;
     if let Some(gap) = &gap {
@@ -579,17 +551,19 @@ impl Axis {
 /// With `gap_sq` (method `gtd`'s max_gap, squared), a node none of whose three corners lies
 /// within the gap is pushed to `undecided` for [`GapTest::drop_far_nodes`]; a corner within it
 /// already proves the node near (almost every node: the triangles are small where there is data).
-fn rasterize_triangle(grid: &Grid, [a, b, c]: [Vertex; 3], gap_sq: Option<f64>, band: &mut Band) {
+fn rasterize_triangle(
+    grid: &Grid,
+    [a, b, c]: [Vertex; 3],
+    gap_sq: Option<f64>,
+    z_values: &mut [f64],
+    undecided: &mut Vec<usize>,
+) {
     let (pa, pb, pc) = (a.position, b.position, c.position);
     let (y_lo, y_hi) = (pa.y.min(pb.y).min(pc.y), pa.y.max(pb.y).max(pc.y));
     let (j0, j1) = grid.y.range(y_lo, y_hi);
-    let (j0, j1) = (j0.max(band.first_row), j1.min(band.last_row));
     if j0 > j1 {
-        return; // between two rows, or outside the band
+        return; // between two rows
     }
-    let (z_values, undecided) = (&mut *band.z, &mut band.undecided);
-    // Index of the band's first node in the whole grid.
-    let band_start = band.first_row as usize * grid.nx;
     let x_lo = pa.x.min(pb.x).min(pc.x);
     let x_hi = pa.x.max(pb.x).max(pc.x);
     let (ra, rb, rc) = (robust_coord(pa), robust_coord(pb), robust_coord(pc));
@@ -642,14 +616,13 @@ fn rasterize_triangle(grid: &Grid, [a, b, c]: [Vertex; 3], gap_sq: Option<f64>, 
     if (i1 - i0 + 1) * (j1 - j0 + 1) <= SMALL_BOX_NODES {
         for j in j0..=j1 {
             let y = grid.y.coordinate(j);
-            // 0 ≤ i0 ≤ i1 ≤ x.last and the band's rows ≤ j ≤ y.last: the casts and the slice
-            // are in range.
-            let row_start = (j - band.first_row) as usize * grid.nx;
+            // 0 ≤ i0 ≤ i1 ≤ x.last and 0 ≤ j ≤ y.last, so the casts and the slice are in range.
+            let row_start = j as usize * grid.nx;
             let first = row_start + i0 as usize;
             let Some(slots) = z_values.get_mut(first..=row_start + i1 as usize) else {
                 continue;
             };
-            for ((i, index), slot) in (i0..).zip(band_start + first..).zip(slots) {
+            for ((i, index), slot) in (i0..).zip(first..).zip(slots) {
                 visit(i, y, index, slot);
             }
         }
@@ -686,12 +659,12 @@ fn rasterize_triangle(grid: &Grid, [a, b, c]: [Vertex; 3], gap_sq: Option<f64>, 
             continue;
         }
         // As above: in range.
-        let row_start = (j - band.first_row) as usize * grid.nx;
+        let row_start = j as usize * grid.nx;
         let first = row_start + i0 as usize;
         let Some(slots) = z_values.get_mut(first..=row_start + i1 as usize) else {
             continue;
         };
-        for ((i, index), slot) in (i0..).zip(band_start + first..).zip(slots) {
+        for ((i, index), slot) in (i0..).zip(first..).zip(slots) {
             visit(i, y, index, slot);
         }
     }
@@ -723,16 +696,6 @@ fn boundary_z(corners: [Vertex; 3], weights: [f64; 3], p: robust::Coord<f64>) ->
         // Not reached: the caller has a positive weight sum and at least one zero weight.
         _ => f64::NAN,
     }
-}
-
-/// Rows `first_row..=last_row` of the grid, rasterised by one thread.
-struct Band<'a> {
-    first_row: i64,
-    last_row: i64,
-    /// The band's z values (its rows of the row-major grid).
-    z: &'a mut [f64],
-    /// Grid indices of the band's nodes for [`GapTest::drop_far_nodes`].
-    undecided: Vec<usize>,
 }
 
 /// Bounding boxes of at most this many grid nodes are tested node by node; larger triangles
