@@ -371,3 +371,77 @@ proptest! {
         prop_assert!(result.points.iter().all(|n| n.x.hypot(n.y) >= blind - gap));
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+
+    /// `max_gap` keeps exactly the nodes of the unbounded interpolation that lie within the gap
+    /// of some input point (brute force over all points), with the same z bits: the corner
+    /// shortcut and the binned search decide as the definition does.
+    #[test]
+    fn max_gap_keeps_exactly_the_near_nodes(
+        seed in 1u64..10_000,
+        count in 200usize..1500,
+        gap in 0.01f64..0.3,
+        holes in 1usize..4,
+    ) {
+        let mut rng = TestRng::new(seed);
+        let centres: Vec<(f64, f64, f64)> = (0..holes)
+            .map(|_| (rng.uniform() * 2.0, rng.uniform(), 0.1 + 0.3 * rng.uniform()))
+            .collect();
+        let mut cloud = Vec::new();
+        while cloud.len() < count {
+            let (x, y) = (rng.uniform() * 2.0, rng.uniform());
+            if centres.iter().all(|&(cx, cy, r)| (x - cx).hypot(y - cy) > r) {
+                cloud.push(DVec3::new(x, y, (4.0 * x).sin() * y));
+            }
+        }
+        let unbounded = interpolate(&cloud, &InterpOptions::default()).unwrap();
+        let bounded = interpolate(
+            &cloud,
+            &InterpOptions { max_gap: Some(gap), ..InterpOptions::default() },
+        )
+        .unwrap();
+        let gap_sq = gap * gap;
+        let expected: Vec<DVec3> = unbounded
+            .points
+            .iter()
+            .copied()
+            .filter(|n| {
+                cloud.iter().any(|p| {
+                    let (dx, dy) = (n.x - p.x, n.y - p.y);
+                    dx * dx + dy * dy <= gap_sq
+                })
+            })
+            .collect();
+        prop_assert_eq!(bounded.nodes_too_far, unbounded.points.len() - expected.len());
+        prop_assert_eq!(&bounded.points, &expected);
+        prop_assert_eq!(bounded.nodes_outside, unbounded.nodes_outside + bounded.nodes_too_far);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// `point_spacing` follows its definition (distinct occupied cells of twice the Eq. 3-5
+    /// spacing, counted here with a set), on compact clouds and on thin strips alike.
+    #[test]
+    fn point_spacing_counts_the_occupied_cells(
+        seed in 1u64..10_000,
+        count in 3usize..3000,
+        aspect in prop::sample::select(vec![1.0, 0.3, 1e-3, 1e-7]),
+    ) {
+        let mut rng = TestRng::new(seed);
+        let cloud: Vec<DVec3> = (0..count)
+            .map(|_| DVec3::new(rng.uniform() * 2.0, rng.uniform() * 2.0 * aspect, 0.0))
+            .collect();
+        let (min_x, min_y, max_x, max_y) = bbox(&cloud);
+        let cell = eq_3_5_spacing(cloud.len(), max_x - min_x, max_y - min_y) * 2.0;
+        let cells: BTreeSet<(u64, u64)> = cloud
+            .iter()
+            .map(|p| (((p.x - min_x) / cell) as u64, ((p.y - min_y) / cell) as u64))
+            .collect();
+        let expected = (cells.len() as f64 * cell * cell / cloud.len() as f64).sqrt();
+        prop_assert_eq!(gtd_interp::point_spacing(&cloud), Some(expected));
+    }
+}
