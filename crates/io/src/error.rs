@@ -124,6 +124,17 @@ pub enum IoError {
         /// The parameter that sets the budget (`max_points`).
         parameter: String,
     },
+    /// A COPC file's info VLR, hierarchy page or octree node is malformed or points outside
+    /// the file (the LAS header itself is checked as [`IoError::Las`]).
+    #[error("COPC {field} at byte {offset}: {message}")]
+    Copc {
+        /// The structure or field at fault (`info VLR`, `hierarchy entry (level x y z)`, …).
+        field: String,
+        /// Byte offset in the file of that structure.
+        offset: u64,
+        /// What is wrong.
+        message: String,
+    },
     /// The content is neither PCD nor PLY.
     #[error("unrecognised point cloud format: {message}")]
     UnknownFormat {

@@ -32,7 +32,7 @@ const EVLR_HEADER_BYTES: u64 = 60;
 /// Offset of the 64-bit record length inside an extended VLR header.
 const EVLR_LENGTH_OFFSET: u64 = 20;
 
-fn las_err(e: impl std::fmt::Display) -> IoError {
+pub(crate) fn las_err(e: impl std::fmt::Display) -> IoError {
     IoError::Las {
         message: e.to_string(),
     }
@@ -57,7 +57,7 @@ fn check_header(bytes: &[u8], limits: &ReadLimits) -> Result<(), IoError> {
 /// [`check_header`] on the header bytes `prefix` of a file of `len` bytes; `fetch(at)` reads
 /// the 8 bytes at offset `at` of the file (for an extended VLR's length). Returns the parsed
 /// header and the point count it declares.
-fn check_header_in(
+pub(crate) fn check_header_in(
     prefix: &[u8],
     len: u64,
     fetch: &dyn Fn(u64) -> Option<[u8; 8]>,
@@ -198,9 +198,9 @@ pub fn read_las_file_with(path: &Path, limits: &ReadLimits) -> Result<PointCloud
 }
 
 /// Size of the largest LAS public header (1.4) read before parsing it.
-const LAS_HEADER_MAX: u64 = 375;
+pub(crate) const LAS_HEADER_MAX: u64 = 375;
 /// Size of a (legacy) VLR header.
-const VLR_HEADER_BYTES: u64 = 54;
+pub(crate) const VLR_HEADER_BYTES: u64 = 54;
 
 enum LasDecoder {
     Plain(std::io::BufReader<std::fs::File>),
@@ -358,7 +358,7 @@ impl LasStream {
 
 /// The LASzip VLR of a LAZ file (user id `laszip encoded`, record 22204), read from the VLRs
 /// between the header and the point data.
-fn find_laszip_vlr(
+pub(crate) fn find_laszip_vlr(
     file: &mut std::fs::File,
     raw: &las::raw::Header,
     data_start: u64,

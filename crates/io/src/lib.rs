@@ -12,6 +12,10 @@
 //!   8-bit RGB renders.
 //! - LAS 1.0–1.4 and LAZ input ([`read_las`], [`read_las_file`]): f64 coordinates through the
 //!   file's scale and offset.
+//! - COPC (a LAZ 1.4 file with an octree index) read node by node ([`CopcFile`]: the octree
+//!   nodes whose cube meets a box, each node's LAZ chunk decoded on its own), and streamed
+//!   whole in file order ([`CopcStream`]); the tiled runs of gtd-tiles read each tile's
+//!   nodes only.
 //!
 //! Points cross the crate boundary as [`glam::DVec3`] in the file's units (metres for every
 //! cloud of this project). Readers are hostile-input safe: they never panic, validate every
@@ -34,6 +38,7 @@
 #![forbid(unsafe_code)]
 
 mod column;
+mod copc;
 mod depth_png;
 mod error;
 mod las;
@@ -47,6 +52,10 @@ use std::path::Path;
 use glam::{DQuat, DVec3};
 
 pub use column::{Column, ColumnData, ScalarType};
+pub use copc::{
+    is_copc, CopcFile, CopcInfo, CopcNode, CopcStream, VoxelKey, COPC_ENTRY_BYTES, COPC_INFO_BYTES,
+    COPC_MAX_LEVEL,
+};
 pub use depth_png::{
     read_depth_png, read_png_dimensions, write_depth_png, write_rgb_png, MAX_IMAGE_PIXELS,
 };

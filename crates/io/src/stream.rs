@@ -1,13 +1,13 @@
 //! Point clouds read in chunks (docs/METHOD.md "Tiles"): a map larger than memory is read
 //! pass by pass, a chunk of points at a time, so a run's memory is bounded by what it keeps,
 //! not by the file. PCD (`ascii`, `binary`; `binary_compressed` decoded whole), PLY and LAS /
-//! LAZ ([`crate::LasStream`]) stream here.
+//! LAZ ([`crate::LasStream`]) and COPC ([`crate::CopcStream`]) stream here.
 
 use std::path::Path;
 
 use glam::DVec3;
 
-use crate::{IoError, LasStream, PcdStream, PlyStream, ReadLimits, WithPath};
+use crate::{CopcStream, IoError, LasStream, PcdStream, PlyStream, ReadLimits, WithPath};
 
 /// A source of points read in chunks, any number of passes.
 ///
@@ -43,7 +43,8 @@ pub trait PointSource: Send {
 
 /// A chunked reader of `path` by its extension (`.pcd`, `.ply`, `.las`, `.laz`; other
 /// extensions by the file's magic); refuses non-regular files and counts above
-/// `limits.max_points`.
+/// `limits.max_points`. A COPC file ([`crate::is_copc`]) is read node by node in file order
+/// ([`CopcStream`]: the same points, in the same order, as the plain LAZ reader).
 ///
 /// # Errors
 /// [`IoError::NotRegularFile`], [`IoError::UnknownFormat`]-like reader errors, header errors,
@@ -85,6 +86,7 @@ pub fn open_point_source(
     Ok(match kind {
         Kind::Ply => Box::new(PlyStream::open(path, limits)?),
         Kind::Pcd => Box::new(PcdStream::open(path, limits)?),
+        Kind::Las if crate::is_copc(path)? => Box::new(CopcStream::open(path, limits)?),
         Kind::Las => Box::new(LasStream::open(path, limits)?),
     })
 }

@@ -1,6 +1,7 @@
 //! Helpers the gtd test suites share instead of copying them: a seeded [`SplitMix64`]
 //! generator for reproducible random inputs, and [`data_dir`] / [`data_file`], which find the
-//! real clouds of `shared/data` (used by the suites `cargo xtask realdata` runs). A
+//! real clouds of `shared/data` (used by the suites `cargo xtask realdata` runs), and a small
+//! COPC writer ([`copc::write_copc`]) for the COPC reader's tests. A
 //! dev-dependency only: no library of the project depends on it.
 //!
 //! The data folder is `$GTD_DATA_DIR` when set, else `shared/data` beside the repository
@@ -18,6 +19,8 @@
 //! ```
 
 use std::path::PathBuf;
+
+pub mod copc;
 
 /// SplitMix64 (Steele, Lea, Flood 2014): a tiny, fast, seeded generator; enough for test
 /// inputs, not for cryptography.
