@@ -118,7 +118,9 @@ pub struct DetectArgs {
     pub max_points: usize,
     /// Cut the map into square tiles of this side in metres (rounded to whole voxels), run
     /// them one by one with a halo and stitch one map and one target list (method gtd, no
-    /// interpolation; docs/METHOD.md "Tiles").
+    /// interpolation; docs/METHOD.md "Tiles"). The input is streamed: PCD, PLY, LAS and LAZ
+    /// are read in chunks and spilled into tile files; a COPC file is read by its octree,
+    /// each tile decoding only the nodes whose points reach it (same result).
     #[arg(long, value_name = "M")]
     pub tile: Option<f64>,
     /// Halo around each tile in metres, or `auto`: the smallest halo that keeps each tile's

@@ -2,7 +2,8 @@
 //! ([`gtd_tiles::stream_context`], [`gtd_tiles::run_streamed_tiles`]; docs/METHOD.md
 //! "Tiles"), then [`Pipeline::stitch`]. Peak memory: one read chunk, the frame sample, one
 //! tile's points and stages, and the stitched results (interior pivots and points of every
-//! tile).
+//! tile). A COPC input is read by its octree instead of spilled: each tile decodes only the
+//! nodes whose points reach its box ([`gtd_tiles::run_copc_tiles`]); same result.
 
 use std::path::Path;
 
@@ -32,6 +33,22 @@ pub fn run_streamed(
     max_memory: Option<u64>,
     progress: &crate::progress::Progress,
 ) -> Result<Detection, CliError> {
+    if gtd_io::is_copc(path).map_err(CliError::io)? {
+        let mut stream = gtd_io::CopcStream::open(path, limits).map_err(CliError::io)?;
+        progress.set("terrain frame (pass 1/2, COPC)");
+        let (ctx, _digest, index) = gtd_tiles::copc_context(pipeline, &mut stream)?;
+        let plan = TilePlan::new(&ctx, tile, halo)
+            .map_err(|e| CliError::Usage(format!("--tile/--halo: {e}")))?;
+        if let Some(limit) = max_memory {
+            gtd_tiles::check_memory(&ctx, &plan, limit)?;
+        }
+        let results =
+            gtd_tiles::run_copc_tiles(pipeline, &ctx, &plan, stream.file_mut(), &index, |i, n| {
+                progress.set(&format!("tile {i}/{n} (COPC octree)"));
+            })?;
+        progress.set("stitching");
+        return Ok(pipeline.stitch(&ctx, results)?);
+    }
     let mut source = gtd_io::open_point_source(path, limits).map_err(CliError::io)?;
     progress.set("terrain frame (pass 1/3)");
     let (ctx, _digest) = gtd_tiles::stream_context(pipeline, source.as_mut())?;

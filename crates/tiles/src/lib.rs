@@ -10,6 +10,8 @@
 //!   the map context and the digest of the input's points;
 //! - [`spill_group`] / [`read_spill`]: pass 3, each tile's read box to its own file;
 //! - [`run_streamed_tiles`]: passes 3–4 in this process (the CLI);
+//! - [`copc_context`] / [`run_copc_tiles`]: a COPC file read by its octree, each tile
+//!   decoding only the nodes whose points reach its box (no spill files; [`copc`]);
 //! - [`TileJob`]: everything a worker needs to run any tile of the map, as bytes;
 //!   [`run_job_tile`]: one tile on a worker, its result written once ([`store`]);
 //!   [`collect_results`]: the results back for stitching, on the client.
@@ -65,12 +67,14 @@
 //! the input's points), so a result is reused only for the job that computed it.
 
 pub mod codec;
+pub mod copc;
 pub mod store;
 pub mod stream;
 
 use std::path::PathBuf;
 
 pub use codec::{decode_result, encode_result, Digest, TileJob};
+pub use copc::{copc_context, read_copc_tile, run_copc_tiles, CopcIndex, TileRead};
 pub use store::{
     collect_results, has_valid_result, result_name, run_job_tile, spill_name, TileOutcome,
 };

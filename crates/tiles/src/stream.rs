@@ -46,6 +46,16 @@ pub fn stream_context(
     pipeline: &Pipeline,
     source: &mut dyn PointSource,
 ) -> Result<(MapContext, [u8; 16]), TilesError> {
+    context_passes(pipeline, source, &mut |_, _, _| {})
+}
+
+/// Passes 1 and 2 of [`stream_context`]; `on_extent(source, frame, chunk)` sees every chunk
+/// of pass 2 with the terrain frame (e.g. to index where a COPC node's points lie).
+pub(crate) fn context_passes<S: PointSource + ?Sized>(
+    pipeline: &Pipeline,
+    source: &mut S,
+    on_extent: &mut dyn FnMut(&S, &gtd_plane::TerrainFrame, &[DVec3]),
+) -> Result<(MapContext, [u8; 16]), TilesError> {
     let mut chunk = Vec::with_capacity(CHUNK_POINTS);
     let mut sample = FrameSample::new(FrameSample::DEFAULT_LEAF);
     let mut digest = Digest::new();
@@ -60,6 +70,7 @@ pub fn stream_context(
     let mut extent = ExtentAccumulator::default();
     while source.read_chunk(CHUNK_POINTS, &mut chunk)? > 0 {
         extent.add(&frame, &chunk);
+        on_extent(source, &frame, &chunk);
         chunk.clear();
     }
     let mut ctx = MapContext::new(
