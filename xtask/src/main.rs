@@ -5,6 +5,10 @@
 //! - `fixtures check|regen` — golden fixtures of the primitive-shape scenario.
 //! - `bench [--quick] [--json FILE]` — per-stage and end-to-end timings.
 //! - `fuzz --seconds N` — run every fuzz target for N seconds.
+//! - `copc` — COPC files written by the Python `copclib` (artificial_rocks.pcd, and its 4 × 4
+//!   copy): gtd-io's node selection and points per box against copclib and laspy, and
+//!   `gtd detect --tile` over the COPC byte-identical to the same points as plain LAZ; wall
+//!   time and peak RSS of both paths. Python with copclib and laspy: `$GTD_COPC_PYTHON`.
 //! - `tiles [--points N] [--tile M]` — peak RSS of a tiled run on a generated field of N
 //!   points (default 20 M) against the untiled run and the documented bound.
 //! - `quality [--scenes N] [--write]` — the labelled quality benchmark of both methods
@@ -12,6 +16,7 @@
 //! - `ros2` — `gtd node` against Eclipse Cyclone DDS (Python `cyclonedds`) on loopback.
 
 mod bench;
+mod copc;
 mod fixtures;
 mod fuzz;
 mod quality;
@@ -31,6 +36,7 @@ fn main() -> ExitCode {
         Some("fuzz") => fuzz::run(&args[1..]),
         Some("quality") => quality::run(&args[1..]),
         Some("tiles") => tiles::run(&args[1..]),
+        Some("copc") => copc::run(&args[1..]),
         Some("ros2") => ros2::run(&args[1..]),
         Some(other) => Err(format!("unknown task `{other}`\n{USAGE}")),
         None => Err(USAGE.to_string()),
@@ -44,7 +50,7 @@ fn main() -> ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--write] | tiles [--points N] [--tile M] | ros2>";
+const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--write] | tiles [--points N] [--tile M] | copc | ros2>";
 
 /// The workspace root (parent of this crate's directory).
 pub fn workspace_root() -> PathBuf {

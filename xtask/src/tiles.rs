@@ -28,10 +28,10 @@ fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> Result<
 }
 
 /// SplitMix64 (the tests' generator; xtask has no test-support dependency).
-struct Rng(u64);
+pub(crate) struct Rng(pub(crate) u64);
 
 impl Rng {
-    fn next(&mut self) -> f64 {
+    pub(crate) fn next(&mut self) -> f64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -86,7 +86,7 @@ fn write_field(path: &Path, side: usize) -> Result<(), String> {
 }
 
 /// Runs `gtd` under `/usr/bin/time -v`: (peak RSS bytes, wall seconds).
-fn measured(gtd: &Path, args: &[&str]) -> Result<(f64, f64), String> {
+pub(crate) fn measured(gtd: &Path, args: &[&str]) -> Result<(f64, f64), String> {
     eprintln!("xtask: running gtd {}", args.join(" "));
     let start = std::time::Instant::now();
     let out = Command::new("/usr/bin/time")

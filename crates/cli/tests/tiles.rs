@@ -125,3 +125,88 @@ fn tiled_outputs_do_not_depend_on_the_tile_size() {
     assert!(!refused.join("targets.csv").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `gtd detect X.copc.laz --tile` reads the COPC file by its octree; its outputs are those of
+/// the spilled tiled run over the same points in the same order (here as f64 binary PCD).
+#[test]
+fn a_copc_input_read_by_its_octree_gives_the_outputs_of_the_same_points_spilled() {
+    let d = dir("copc");
+    let mut rng = SplitMix64::new(9);
+    let domes: Vec<(f64, f64, f64)> = (0..10)
+        .map(|_| {
+            (
+                rng.range(0.2, 2.8),
+                rng.range(0.2, 1.8),
+                rng.range(0.08, 0.2),
+            )
+        })
+        .collect();
+    let mut points = Vec::new();
+    for i in 0..150 {
+        for j in 0..100 {
+            let x = (f64::from(i) + rng.uniform()) * 0.02;
+            let y = (f64::from(j) + rng.uniform()) * 0.02;
+            let top = domes
+                .iter()
+                .map(|&(cx, cy, r)| {
+                    (r * r - (x - cx).powi(2) - (y - cy).powi(2))
+                        .max(0.0)
+                        .sqrt()
+                })
+                .fold(0.0, f64::max);
+            points.push([x, y, 0.05 * x + top + 0.001 * rng.uniform()]);
+        }
+    }
+    let written = gtd_test_support::copc::write_copc(&points, 1e-4, 1000, true).unwrap();
+    let copc = d.join("field.copc.laz");
+    std::fs::write(&copc, &written.bytes).unwrap();
+    let same: Vec<glam::DVec3> = written
+        .points
+        .iter()
+        .map(|p| glam::DVec3::from_array(*p))
+        .collect();
+    let pcd = d.join("same.pcd");
+    let mut bytes = Vec::new();
+    gtd_io::write_pcd_with(&mut bytes, &same, &[], gtd_io::PcdFormat::Binary, true).unwrap();
+    std::fs::write(&pcd, bytes).unwrap();
+    let config = d.join("tiles.toml");
+    std::fs::write(
+        &config,
+        "preset = \"scenario4-prescan\"\n[grid]\nvoxel_size = 0.02\n[ground]\nwindow = 0.2\n",
+    )
+    .unwrap();
+    let run = |input: &Path, out: &str| {
+        let out = d.join(out);
+        let o = gtd(&[
+            "detect",
+            input.to_str().unwrap(),
+            "--config",
+            config.to_str().unwrap(),
+            "--tile",
+            "1",
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let a = run(&copc, "copc");
+    let b = run(&pcd, "pcd");
+    for file in [
+        "targets.csv",
+        "targets.json",
+        "graspability_map.ply",
+        "graspable_points.csv",
+    ] {
+        let x = std::fs::read(a.join(file)).unwrap();
+        let y = std::fs::read(b.join(file)).unwrap();
+        assert!(
+            x == y,
+            "{file} differs between the COPC and the PCD tiled run"
+        );
+    }
+    let targets = std::fs::read_to_string(a.join("targets.csv")).unwrap();
+    assert!(targets.lines().count() > 2, "{targets}");
+    let _ = std::fs::remove_dir_all(&d);
+}

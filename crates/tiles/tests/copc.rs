@@ -177,3 +177,37 @@ fn a_small_tile_of_a_large_file_decodes_a_small_part_of_it() {
     assert!(most * 6 < total, "decoded {most} of {total}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(6))]
+    /// Any field, node size and tile size: every tile reads exactly the file's points in its
+    /// read box, in file order.
+    #[test]
+    fn every_tile_reads_the_files_points_in_its_box_in_file_order(
+        seed: u64, cap in 50usize..3000, tile in 0.3f64..1.5, sub_pages: bool,
+    ) {
+        let w = write_copc(&field(1.6, 1.2, seed), 1e-4, cap, sub_pages).unwrap();
+        let d = dir(&format!("prop-{seed}-{cap}"));
+        let copc = d.join("f.copc.laz");
+        std::fs::write(&copc, &w.bytes).unwrap();
+        let p = pipeline();
+        let mut stream = CopcStream::open(&copc, &ReadLimits::default()).unwrap();
+        let (ctx, _, index) = copc_context(&p, &mut stream).unwrap();
+        let plan = TilePlan::new(&ctx, tile, p.auto_halo()).unwrap();
+        let file_points: Vec<DVec3> = w.points.iter().map(|p| DVec3::from_array(*p)).collect();
+        for &t in &plan.tiles {
+            let read = read_copc_tile(&ctx, &plan, stream.file_mut(), &index, t).unwrap();
+            let (lo, hi) = plan.read_box(t);
+            let want: Vec<DVec3> = file_points
+                .iter()
+                .copied()
+                .filter(|&q| {
+                    let g = ctx.lattice_of(ctx.frame.to_terrain(q));
+                    (lo[0]..=hi[0]).contains(&g[0]) && (lo[1]..=hi[1]).contains(&g[1])
+                })
+                .collect();
+            proptest::prop_assert_eq!(read.points, want);
+        }
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
