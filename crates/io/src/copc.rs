@@ -102,11 +102,15 @@ impl CopcInfo {
 }
 
 /// Whether `path` is a COPC file: a LAS 1.4 header whose first VLR is the COPC info (user
-/// `copc`, record 1). Reads the first 429 bytes only.
+/// `copc`, record 1). Reads the first 429 bytes only; `false` for anything but a regular
+/// file (not opened: a FIFO would block), which the readers then refuse.
 ///
 /// # Errors
 /// I/O errors, naming the file.
 pub fn is_copc(path: &Path) -> Result<bool, IoError> {
+    if !std::fs::metadata(path).with_path(path)?.is_file() {
+        return Ok(false);
+    }
     let mut prefix = Vec::new();
     std::fs::File::open(path)
         .and_then(|f| {
@@ -866,7 +870,13 @@ mod tests {
         let mut b = w.bytes.clone();
         b[l.info - 54 + 2..l.info - 54 + 6].copy_from_slice(b"copd");
         assert!(open_err("not-copc", &b).contains("not a COPC file"));
-        assert!(!is_copc(&temp("not-copc2", &b)).unwrap());
+        let not = temp("not-copc2", &b);
+        assert!(!is_copc(&not).unwrap());
+        std::fs::remove_file(&not).ok();
+        assert!(
+            !is_copc(&std::env::temp_dir()).unwrap(),
+            "a directory is not opened"
+        );
     }
 
     #[test]

@@ -15,8 +15,10 @@
 //!
 //! The tile's points are the points of the file inside its box, in file order: exactly what
 //! the spill file of the same tile holds when the file is read as plain LAZ, so the tiled
-//! result is byte-identical to the spilled run's. Memory of a tile's read: the decoded
-//! nodes' points in the box, plus one node's compressed chunk and one decode batch at a time.
+//! result is byte-identical to the spilled run's. Memory of a tile's read: the decoded points of
+//! the nodes it touches (and of the previous tile's, kept by [`CopcTileReader`] so that
+//! neighbouring tiles decode their shared nodes once), plus one node's compressed chunk at a
+//! time.
 
 use glam::DVec3;
 use gtd_io::{CopcFile, CopcStream};
@@ -66,7 +68,8 @@ pub struct TileRead {
     pub points: Vec<DVec3>,
     /// Nodes decoded.
     pub nodes: usize,
-    /// Points decoded (all of those nodes' points).
+    /// Points decoded for this read (all of those nodes' points, less the nodes a
+    /// [`CopcTileReader`] kept from the previous tile).
     pub decoded: u64,
 }
 
@@ -104,7 +107,7 @@ pub fn copc_context(
 }
 
 /// Reads the points of `tile`'s read box: the nodes of `index` that meet it, in file order,
-/// each decoded and filtered to the box.
+/// each decoded and filtered to the box (no cache: see [`CopcTileReader`]).
 ///
 /// # Errors
 /// The reader's ([`TilesError::Read`]).
@@ -115,24 +118,59 @@ pub fn read_copc_tile(
     index: &CopcIndex,
     tile: Tile,
 ) -> Result<TileRead, TilesError> {
-    let (lo, hi) = plan.read_box(tile);
-    let nodes = index.nodes_meeting(lo, hi);
-    let before = file.decoded_points();
-    let mut points = Vec::new();
-    let mut node_points = Vec::new();
-    for &i in &nodes {
-        node_points.clear();
-        file.read_node(i, &mut node_points)?;
-        points.extend(node_points.iter().copied().filter(|&p| {
-            let g = ctx.lattice_of(ctx.frame.to_terrain(p));
-            g[0] >= lo[0] && g[0] <= hi[0] && g[1] >= lo[1] && g[1] <= hi[1]
-        }));
+    CopcTileReader::default().read(ctx, plan, file, index, tile)
+}
+
+/// Reads tiles one after the other, keeping the decoded points of the nodes the previous tile
+/// touched: neighbouring tiles (the plan's row order) share most of their nodes (the halo, and
+/// the coarse levels every tile meets), which are then decoded once. Memory: the decoded
+/// points of the nodes of two tiles.
+#[derive(Debug, Default)]
+pub struct CopcTileReader {
+    kept: std::collections::HashMap<usize, Vec<DVec3>>,
+}
+
+impl CopcTileReader {
+    /// The points of `tile`'s read box, as [`read_copc_tile`]; [`TileRead::decoded`] counts
+    /// the points decoded for this tile (nodes kept from the previous tile cost none).
+    ///
+    /// # Errors
+    /// The reader's ([`TilesError::Read`]).
+    pub fn read(
+        &mut self,
+        ctx: &MapContext,
+        plan: &TilePlan,
+        file: &mut CopcFile,
+        index: &CopcIndex,
+        tile: Tile,
+    ) -> Result<TileRead, TilesError> {
+        let (lo, hi) = plan.read_box(tile);
+        let nodes = index.nodes_meeting(lo, hi);
+        let before = file.decoded_points();
+        let mut kept = std::collections::HashMap::with_capacity(nodes.len());
+        let mut points = Vec::new();
+        for &i in &nodes {
+            let node_points = match self.kept.remove(&i) {
+                Some(p) => p,
+                None => {
+                    let mut p = Vec::new();
+                    file.read_node(i, &mut p)?;
+                    p
+                }
+            };
+            points.extend(node_points.iter().copied().filter(|&p| {
+                let g = ctx.lattice_of(ctx.frame.to_terrain(p));
+                g[0] >= lo[0] && g[0] <= hi[0] && g[1] >= lo[1] && g[1] <= hi[1]
+            }));
+            kept.insert(i, node_points);
+        }
+        self.kept = kept;
+        Ok(TileRead {
+            points,
+            nodes: nodes.len(),
+            decoded: file.decoded_points() - before,
+        })
     }
-    Ok(TileRead {
-        points,
-        nodes: nodes.len(),
-        decoded: file.decoded_points() - before,
-    })
 }
 
 /// Runs every tile of `plan` from the COPC file (each tile's nodes only, no spill files) and
@@ -149,9 +187,10 @@ pub fn run_copc_tiles(
     mut progress: impl FnMut(usize, usize),
 ) -> Result<Vec<TileResult>, TilesError> {
     let mut results = Vec::with_capacity(plan.tiles.len());
+    let mut reader = CopcTileReader::default();
     for (i, &t) in plan.tiles.iter().enumerate() {
         progress(i + 1, plan.tiles.len());
-        let read = read_copc_tile(ctx, plan, file, index, t)?;
+        let read = reader.read(ctx, plan, file, index, t)?;
         if let Some(r) = run_points(pipeline, ctx, plan, t, &read.points)? {
             results.push(r);
         }

@@ -74,7 +74,7 @@ pub mod stream;
 use std::path::PathBuf;
 
 pub use codec::{decode_result, encode_result, Digest, TileJob};
-pub use copc::{copc_context, read_copc_tile, run_copc_tiles, CopcIndex, TileRead};
+pub use copc::{copc_context, read_copc_tile, run_copc_tiles, CopcIndex, CopcTileReader, TileRead};
 pub use store::{
     collect_results, has_valid_result, result_name, run_job_tile, spill_name, TileOutcome,
 };

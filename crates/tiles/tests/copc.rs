@@ -11,7 +11,8 @@ use gtd_pipeline::{Pipeline, TilePlan};
 use gtd_test_support::copc::write_copc;
 use gtd_test_support::SplitMix64;
 use gtd_tiles::{
-    copc_context, encode_result, read_copc_tile, run_copc_tiles, run_streamed_tiles, stream_context,
+    copc_context, encode_result, read_copc_tile, run_copc_tiles, run_streamed_tiles,
+    stream_context, CopcTileReader,
 };
 
 fn dir(name: &str) -> PathBuf {
@@ -195,8 +196,15 @@ proptest::proptest! {
         let (ctx, _, index) = copc_context(&p, &mut stream).unwrap();
         let plan = TilePlan::new(&ctx, tile, p.auto_halo()).unwrap();
         let file_points: Vec<DVec3> = w.points.iter().map(|p| DVec3::from_array(*p)).collect();
+        let mut reader = CopcTileReader::default();
+        let (mut alone, mut kept) = (0, 0);
         for &t in &plan.tiles {
             let read = read_copc_tile(&ctx, &plan, stream.file_mut(), &index, t).unwrap();
+            // The reader that keeps the previous tile's nodes reads the same points.
+            let again = reader.read(&ctx, &plan, stream.file_mut(), &index, t).unwrap();
+            proptest::prop_assert_eq!(&again.points, &read.points);
+            alone += read.decoded;
+            kept += again.decoded;
             let (lo, hi) = plan.read_box(t);
             let want: Vec<DVec3> = file_points
                 .iter()
@@ -208,6 +216,7 @@ proptest::proptest! {
                 .collect();
             proptest::prop_assert_eq!(read.points, want);
         }
+        proptest::prop_assert!(kept <= alone);
         let _ = std::fs::remove_dir_all(&d);
     }
 }
