@@ -11,7 +11,7 @@
 //!
 //! [`CopcFile`] parses the header and the hierarchy and decodes any single node
 //! ([`CopcFile::read_node`]): its chunk's bytes are read at their offset and decompressed on
-//! their own, so reading a part of the map costs the nodes it touches (memory: one node's
+//! their own (the x y z layers only), so reading a part of the map costs the nodes it touches (memory: one node's
 //! compressed bytes and one batch of [`crate::LAS_BATCH_POINTS`] records), not the file.
 //! [`CopcStream`] is the whole cloud as a [`crate::PointSource`], node by node in file order
 //! (the order a plain LAZ reader decodes the same file in), and says which node each chunk
@@ -389,7 +389,10 @@ impl NodeReader {
         table
             .write_to(&mut bytes, &file.laz)
             .map_err(|e| copc_err(field(), node.offset, format!("chunk table: {e}")))?;
-        let decoder = laz::LasZipDecompressor::new(Cursor::new(bytes), file.laz.clone())
+        // Only the layers x y z need (point formats 6–10 are layered: the other fields'
+        // layers are skipped, not decoded; their bytes in the records are left unset).
+        let xyz = laz::DecompressionSelection::xy_returns_channel().decompress_z();
+        let decoder = laz::LasZipDecompressor::selective(Cursor::new(bytes), file.laz.clone(), xyz)
             .map_err(|e| copc_err(field(), node.offset, format!("LAZ chunk: {e}")))?;
         Ok(Self {
             node,
