@@ -8,7 +8,7 @@
 //! 3. `gtd detect X.copc.laz --tile 1.5` (octree reads) and `gtd detect X.laz --tile 1.5`
 //!    (spilled) write byte-identical outputs; both runs timed under `/usr/bin/time -v`.
 //!
-//! The `gtd` binary is `$GTD_BIN`, else the release build. The Python interpreter is
+//! `--keep DIR` writes the files to DIR and leaves them. The `gtd` binary is `$GTD_BIN`, else the release build. The Python interpreter is
 //! `$GTD_COPC_PYTHON` (CI: a venv with copclib 2.6.3 and laspy
 //! with lazrs), else `python3`.
 
@@ -187,7 +187,17 @@ fn check_queries(copc: &Path, dir: &Path, name: &str) -> Result<(), String> {
 }
 
 /// Runs the task.
-pub fn run(_args: &[String]) -> Result<(), String> {
+pub fn run(args: &[String]) -> Result<(), String> {
+    // `--keep DIR`: write the files to DIR and leave them there.
+    let keep = args
+        .iter()
+        .position(|a| a == "--keep")
+        .map(|i| {
+            args.get(i + 1)
+                .map(PathBuf::from)
+                .ok_or("--keep needs a folder")
+        })
+        .transpose()?;
     // `$GTD_BIN` (CI: the release binary built before), else the release build.
     let gtd = match std::env::var_os("GTD_BIN") {
         Some(bin) => PathBuf::from(bin),
@@ -200,7 +210,9 @@ pub fn run(_args: &[String]) -> Result<(), String> {
     let rocks = gtd_io::read_cloud_file(&source)
         .map_err(|e| e.to_string())?
         .points;
-    let dir = std::env::temp_dir().join(format!("gtd-xtask-copc-{}", std::process::id()));
+    let dir = keep.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("gtd-xtask-copc-{}", std::process::id()))
+    });
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let config = dir.join("tiles.toml");
     std::fs::write(
@@ -282,6 +294,8 @@ pub fn run(_args: &[String]) -> Result<(), String> {
         }
         Ok(())
     })();
-    let _ = std::fs::remove_dir_all(&dir);
+    if keep.is_none() {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
     result
 }

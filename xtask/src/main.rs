@@ -5,7 +5,7 @@
 //! - `fixtures check|regen` — golden fixtures of the primitive-shape scenario.
 //! - `bench [--quick] [--json FILE]` — per-stage and end-to-end timings.
 //! - `fuzz --seconds N` — run every fuzz target for N seconds.
-//! - `copc` — COPC files written by the Python `copclib` (artificial_rocks.pcd, and its 4 × 4
+//! - `copc [--keep DIR]` — COPC files written by the Python `copclib` (artificial_rocks.pcd, and its 4 × 4
 //!   copy): gtd-io's node selection and points per box against copclib and laspy, and
 //!   `gtd detect --tile` over the COPC byte-identical to the same points as plain LAZ; wall
 //!   time and peak RSS of both paths. Python with copclib and laspy: `$GTD_COPC_PYTHON`.
@@ -50,7 +50,7 @@ fn main() -> ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--write] | tiles [--points N] [--tile M] | copc | ros2>";
+const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--write] | tiles [--points N] [--tile M] | copc [--keep DIR] | ros2>";
 
 /// The workspace root (parent of this crate's directory).
 pub fn workspace_root() -> PathBuf {
