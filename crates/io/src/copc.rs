@@ -942,17 +942,49 @@ mod tests {
         assert!(e.contains("more points than the 3000"), "{e}");
         let e = open_err("fewer", &edit(28, &1i32.to_le_bytes()));
         assert!(e.contains("the header declares 3000"), "{e}");
-        // Two entries for the same chunk.
+        // A second entry whose chunk starts inside the first's.
         let second = first + 32;
         let mut b = w.bytes.clone();
         let entry: Vec<u8> = b[first..first + 32].to_vec();
-        b[second + 16..second + 32].copy_from_slice(&entry[16..32]);
+        b[second + 16..second + 24].copy_from_slice(&entry[16..24]);
         let e = open_err("overlap", &b);
-        assert!(e.contains("overlaps") || e.contains("declares"), "{e}");
+        assert!(e.contains("overlaps"), "{e}");
         // A duplicate key.
         let mut b = w.bytes.clone();
         b[second..second + 16].copy_from_slice(&entry[..16]);
         assert!(open_err("dup", &b).contains("listed twice"));
+    }
+
+    #[test]
+    fn hostile_headers_and_page_totals_are_refused() {
+        let w = written(3000, false);
+        let l = layout(&w.bytes);
+        // The point data offset inside the COPC info.
+        let mut b = w.bytes.clone();
+        b[96..100].copy_from_slice(&((l.info + 100) as u32).to_le_bytes());
+        assert!(open_err("info-past", &b).contains("runs past the point data"));
+        // Uncompressed points (the file padded so the LAS size check passes).
+        let mut b = w.bytes.clone();
+        b[104] &= 0x7f;
+        b.extend(std::iter::repeat(0u8).take(3000 * 30));
+        let e = open_err("plain", &b);
+        assert!(e.contains("point data record format at byte 104"), "{e}");
+        // Fixed-size LAZ chunks (chunk size at byte 12 of the LASzip VLR's data).
+        let laszip = l.info + COPC_INFO_BYTES as usize + VLR_HEADER_BYTES as usize;
+        let mut b = w.bytes.clone();
+        b[laszip + 12..laszip + 16].copy_from_slice(&50_000u32.to_le_bytes());
+        assert!(open_err("fixed", &b).contains("variable-size LAZ chunks"));
+        // Child pages at distinct offsets that together exceed the file.
+        let len = w.bytes.len();
+        let mut b = w.bytes.clone();
+        for i in 0..4 {
+            let at = l.root + 32 * i;
+            let size = ((len - 32 * i) / 32 * 32) as i32;
+            b[at + 16..at + 24].copy_from_slice(&((32 * i) as u64).to_le_bytes());
+            b[at + 24..at + 28].copy_from_slice(&size.to_le_bytes());
+            b[at + 28..at + 32].copy_from_slice(&(-1i32).to_le_bytes());
+        }
+        assert!(open_err("pages", &b).contains("hierarchy pages total more than"));
     }
 
     #[test]
