@@ -51,7 +51,15 @@ fn check_header(bytes: &[u8], limits: &ReadLimits) -> Result<(), IoError> {
             .get(a..a.checked_add(8)?)
             .and_then(|b| <[u8; 8]>::try_from(b).ok())
     };
-    check_header_in(bytes, bytes.len() as u64, &fetch, limits).map(|_| ())
+    let len = bytes.len() as u64;
+    let (raw, _) = check_header_in(bytes, len, &fetch, limits)?;
+    if raw.point_data_record_format & 0x80 != 0 {
+        let data_start = u64::from(raw.offset_to_point_data);
+        let mut cursor = Cursor::new(bytes);
+        let (_, compressor) = find_laszip_vlr_and_compressor(&mut cursor, &raw, data_start)?;
+        check_chunk_table(compressor, data_start, len, &fetch)?;
+    }
+    Ok(())
 }
 
 /// [`check_header`] on the header bytes `prefix` of a file of `len` bytes; `fetch(at)` reads
@@ -269,7 +277,8 @@ impl LasStream {
         let compressed = raw.point_data_record_format & 0x80 != 0;
         let mut record_len = usize::from(raw.point_data_record_length);
         let laz = if compressed {
-            let vlr = find_laszip_vlr(&mut file, &raw, data_start)?;
+            let (vlr, compressor) = find_laszip_vlr_and_compressor(&mut file, &raw, data_start)?;
+            check_chunk_table(compressor, data_start, len, &fetch)?;
             record_len = usize::try_from(vlr.items_size()).unwrap_or(usize::MAX);
             Some(vlr)
         } else {
@@ -356,14 +365,70 @@ impl LasStream {
     }
 }
 
+/// Smallest LAS point record (format 0); the first point of every LAZ chunk is stored whole.
+const MIN_POINT_RECORD_BYTES: u64 = 20;
+
+/// Checks the chunk table of a chunked LAZ file before `laz` reads it. `laz` reserves memory
+/// for the chunk count the table declares (up to 2³² entries of 16 bytes) before reading any
+/// entry, so a hostile count would abort the process. The table's place is found as `laz`
+/// finds it (the offset at the start of the point data, else in the file's last 8 bytes); every
+/// chunk holds at least its first point uncompressed, so the bytes between the point data and
+/// the table bound the count. `fetch(at)` reads the 8 bytes at offset `at` of the file.
+pub(crate) fn check_chunk_table(
+    compressor: u16,
+    data_start: u64,
+    len: u64,
+    fetch: &dyn Fn(u64) -> Option<[u8; 8]>,
+) -> Result<(), IoError> {
+    // 1 (point-wise) has no table; only 2 and 3 (chunked) read one.
+    if !matches!(compressor, 2 | 3) {
+        return Ok(());
+    }
+    let offset_after = |at: u64| fetch(at).map(i64::from_le_bytes);
+    let start = i64::try_from(data_start).unwrap_or(i64::MAX);
+    let table = match offset_after(data_start) {
+        Some(at) if at > start => at,
+        _ => match len.checked_sub(8).and_then(offset_after) {
+            Some(at) if at > start => at,
+            // No table: `laz` reads none (and refuses variable-size chunks without one).
+            _ => return Ok(()),
+        },
+    };
+    let table = table.unsigned_abs();
+    // Version (u32) and chunk count (u32); a table cut short fails in `laz` before allocating.
+    let Some(head) = fetch(table) else {
+        return Ok(());
+    };
+    let chunks = u64::from(u32::from_le_bytes([head[4], head[5], head[6], head[7]]));
+    let data = table.saturating_sub(data_start.saturating_add(8));
+    let most = data / MIN_POINT_RECORD_BYTES + 1;
+    if chunks > most {
+        return Err(las_err(format!(
+            "LAZ chunk table at byte {table}: {chunks} chunks, but the {data} bytes of point \
+             data before it hold at most {most}"
+        )));
+    }
+    Ok(())
+}
+
 /// The LASzip VLR of a LAZ file (user id `laszip encoded`, record 22204), read from the VLRs
 /// between the header and the point data.
 pub(crate) fn find_laszip_vlr(
-    file: &mut std::fs::File,
+    file: &mut (impl std::io::Read + std::io::Seek),
     raw: &las::raw::Header,
     data_start: u64,
 ) -> Result<laz::LazVlr, IoError> {
-    use std::io::{Read, Seek, SeekFrom};
+    find_laszip_vlr_and_compressor(file, raw, data_start).map(|(vlr, _)| vlr)
+}
+
+/// [`find_laszip_vlr`], with the VLR's compressor code (its first field: 1 point-wise, 2
+/// point-wise chunked, 3 layered chunked), which `laz` does not expose.
+pub(crate) fn find_laszip_vlr_and_compressor(
+    file: &mut (impl std::io::Read + std::io::Seek),
+    raw: &las::raw::Header,
+    data_start: u64,
+) -> Result<(laz::LazVlr, u16), IoError> {
+    use std::io::SeekFrom;
     let mut at = u64::from(raw.header_size);
     for _ in 0..raw.number_of_variable_length_records {
         if at + VLR_HEADER_BYTES > data_start {
@@ -390,7 +455,12 @@ pub(crate) fn find_laszip_vlr(
         {
             let mut data = vec![0u8; length as usize];
             file.read_exact(&mut data)?;
+            let compressor = u16::from_le_bytes([
+                data.first().copied().unwrap_or(0),
+                data.get(1).copied().unwrap_or(0),
+            ]);
             return laz::LazVlr::read_from(&data[..])
+                .map(|vlr| (vlr, compressor))
                 .map_err(|e| las_err(format!("LASzip VLR: {e}")));
         }
         at = data_at + length;
@@ -502,6 +572,54 @@ mod tests {
         bytes.extend_from_slice(&evlr);
         let e = read_las(bytes).unwrap_err().to_string();
         assert!(e.contains("extended VLR"), "{e}");
+    }
+
+    /// The byte offset of the chunk table of a LAZ file from [`write`].
+    fn chunk_table_at(bytes: &[u8]) -> usize {
+        let data_start = u32::from_le_bytes(bytes[96..100].try_into().unwrap()) as usize;
+        let at = i64::from_le_bytes(bytes[data_start..data_start + 8].try_into().unwrap());
+        assert!(
+            at as usize > data_start && (at as usize) + 8 <= bytes.len(),
+            "{at}"
+        );
+        at as usize
+    }
+
+    #[test]
+    fn a_hostile_chunk_count_is_refused_before_laz_allocates_for_it() {
+        let raw: Vec<[i32; 3]> = (0..3000).map(|i| [i, -i, 2 * i]).collect();
+        let mut bytes = write(&raw, 0.001, 0.0, true);
+        let table = chunk_table_at(&bytes);
+        // The genuine table passes.
+        assert_eq!(read_las(bytes.clone()).unwrap().len(), 3000);
+        // 2³² − 1 chunks would make `laz` reserve 64 GiB (and abort the test binary).
+        bytes[table + 4..table + 8].copy_from_slice(&u32::MAX.to_le_bytes());
+        let e = read_las(bytes.clone()).unwrap_err().to_string();
+        assert!(e.contains(&format!("chunk table at byte {table}")), "{e}");
+        assert!(e.contains("4294967295 chunks"), "{e}");
+        // The streamed reader checks it too, naming the file.
+        let path = std::env::temp_dir().join(format!("gtd-las-chunks-{}.laz", std::process::id()));
+        std::fs::write(&path, &bytes).unwrap();
+        let e = LasStream::open(&path, &ReadLimits::default())
+            .map(|_| ())
+            .unwrap_err();
+        std::fs::remove_file(&path).ok();
+        assert_eq!(e.path(), Some(path.as_path()), "{e}");
+        assert!(e.to_string().contains("4294967295 chunks"), "{e}");
+    }
+
+    #[test]
+    fn the_chunk_table_is_found_at_the_end_when_its_offset_was_not_written() {
+        let raw: Vec<[i32; 3]> = (0..100).map(|i| [i, i, i]).collect();
+        let mut bytes = write(&raw, 0.001, 0.0, true);
+        let table = chunk_table_at(&bytes);
+        let data_start = u32::from_le_bytes(bytes[96..100].try_into().unwrap()) as usize;
+        // A streaming writer leaves −1 and appends the offset at the end, as LASzip does.
+        bytes[data_start..data_start + 8].copy_from_slice(&(-1i64).to_le_bytes());
+        bytes.extend_from_slice(&(table as i64).to_le_bytes());
+        bytes[table + 4..table + 8].copy_from_slice(&1_000_000u32.to_le_bytes());
+        let e = read_las(bytes).unwrap_err().to_string();
+        assert!(e.contains("1000000 chunks"), "{e}");
     }
 
     proptest! {
