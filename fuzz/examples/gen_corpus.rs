@@ -26,6 +26,7 @@ fn main() -> Result<()> {
     depth_rig(&root.join("depth_rig"))?;
     config(&root.join("config"))?;
     ros_bag(&root.join("ros_bag"))?;
+    las_files(&root.join("las_reader"))?;
     check(&root)
 }
 
@@ -40,6 +41,7 @@ fn check(root: &Path) -> Result<()> {
         ("depth_rig", parse_depth_rig),
         ("config", parse_config),
         ("ros_bag", parse_ros_bag),
+        ("las_reader", parse_las),
     ] {
         let mut entries: Vec<_> = std::fs::read_dir(root.join(target))?
             .filter_map(|e| e.ok().map(|e| e.path()))
@@ -72,6 +74,81 @@ fn parse_depth_rig(b: &[u8]) -> std::result::Result<(), String> {
     gtd_io::read_depth_png(&b[i + 1..])
         .map(drop)
         .map_err(|e| e.to_string())
+}
+
+fn parse_las(b: &[u8]) -> std::result::Result<(), String> {
+    gtd_io::read_las(b.to_vec())
+        .map(drop)
+        .map_err(|e| e.to_string())
+}
+
+/// LAS and LAZ (point formats 0, 1, 3 and 6; LAS 1.2 and 1.4) from the `las` crate's writer,
+/// several LAZ chunks, and COPC files from the project's test writer (one and several
+/// hierarchy pages).
+fn las_files(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let points: Vec<[f64; 3]> = (0..300)
+        .map(|i| {
+            let t = f64::from(i) * 0.1;
+            [t.sin() * 2.0, t.cos() * 1.5, t * 0.01]
+        })
+        .collect();
+    for (format, version, laz) in [
+        (0u8, (1u8, 2u8), false),
+        (1, (1, 2), true),
+        (3, (1, 4), true),
+        (6, (1, 4), false),
+        (6, (1, 4), true),
+    ] {
+        let mut builder = las::Builder::from(version);
+        builder.point_format = las::point::Format::new(format)?;
+        builder.point_format.is_compressed = laz;
+        builder.transforms = las::Vector {
+            x: las::Transform {
+                scale: 0.001,
+                offset: 0.0,
+            },
+            y: las::Transform {
+                scale: 0.001,
+                offset: 0.0,
+            },
+            z: las::Transform {
+                scale: 0.001,
+                offset: 0.0,
+            },
+        };
+        let mut writer =
+            las::Writer::new(std::io::Cursor::new(Vec::new()), builder.into_header()?)?;
+        for p in &points {
+            let mut point = las::Point {
+                x: p[0],
+                y: p[1],
+                z: p[2],
+                ..Default::default()
+            };
+            if format == 1 || format == 3 || format == 6 {
+                point.gps_time = Some(f64::from(point.intensity));
+            }
+            if format == 3 {
+                point.color = Some(las::Color::new(1, 2, 3));
+            }
+            writer.write_point(point)?;
+        }
+        let bytes = writer.into_inner()?.into_inner();
+        let kind = if laz { "laz" } else { "las" };
+        std::fs::write(
+            dir.join(format!("format{format}-{}.{}.{kind}", version.0, version.1)),
+            bytes,
+        )?;
+    }
+    for (name, cap, pages) in [
+        ("copc-one-page", 64usize, false),
+        ("copc-sub-pages", 16, true),
+    ] {
+        let written = gtd_test_support::copc::write_copc(&points, 0.001, cap, pages)?;
+        std::fs::write(dir.join(format!("{name}.copc.laz")), written.bytes)?;
+    }
+    Ok(())
 }
 
 fn parse_ros_bag(b: &[u8]) -> std::result::Result<(), String> {

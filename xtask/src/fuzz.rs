@@ -18,7 +18,14 @@ use std::time::Instant;
 use crate::workspace_root;
 
 /// Every fuzz target in `fuzz/fuzz_targets/`.
-pub const TARGETS: [&str; 5] = ["pcd_reader", "ply_reader", "depth_rig", "config", "ros_bag"];
+pub const TARGETS: [&str; 6] = [
+    "pcd_reader",
+    "ply_reader",
+    "depth_rig",
+    "config",
+    "ros_bag",
+    "las_reader",
+];
 
 struct Options {
     seconds: u64,
@@ -87,7 +94,7 @@ fn parse_args(args: &[String]) -> Result<Options, String> {
 
 const USAGE: &str =
     "usage: cargo xtask fuzz [--seconds N] [--sanitizer address|none] [--jobs N] [TARGET…]\n\
-targets: pcd_reader ply_reader depth_rig config (default: all)";
+targets: pcd_reader ply_reader depth_rig config ros_bag las_reader (default: all)";
 
 /// What one libFuzzer run reported.
 struct Outcome {

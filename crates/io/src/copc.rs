@@ -392,8 +392,10 @@ impl NodeReader {
         // Only the layers x y z need (point formats 6–10 are layered: the other fields'
         // layers are skipped, not decoded; their bytes in the records are left unset).
         let xyz = laz::DecompressionSelection::xy_returns_channel().decompress_z();
-        let decoder = laz::LasZipDecompressor::selective(Cursor::new(bytes), file.laz.clone(), xyz)
-            .map_err(|e| copc_err(field(), node.offset, format!("LAZ chunk: {e}")))?;
+        let decoder = crate::las::guarded("COPC node", || {
+            laz::LasZipDecompressor::selective(Cursor::new(bytes), file.laz.clone(), xyz)
+                .map_err(|e| copc_err(field(), node.offset, format!("LAZ chunk: {e}")))
+        })?;
         Ok(Self {
             node,
             decoder: Box::new(decoder),
@@ -425,15 +427,15 @@ impl NodeReader {
             .min(max.max(1) as u64) as usize;
         self.buf.resize(want * self.record_len, 0);
         let (key, at, done) = (self.node.key, self.node.offset, self.done);
-        self.decoder.decompress_many(&mut self.buf).map_err(|e| {
-            copc_err(
-                format!("node {key:?}"),
-                at,
-                format!(
-                    "point {done} of the {} the hierarchy declares: {e}",
-                    self.node.point_count
-                ),
-            )
+        let (decoder, buf, declared) = (&mut self.decoder, &mut self.buf, self.node.point_count);
+        crate::las::guarded(&format!("COPC node {key:?}"), || {
+            decoder.decompress_many(buf).map_err(|e| {
+                copc_err(
+                    format!("node {key:?}"),
+                    at,
+                    format!("point {done} of the {declared} the hierarchy declares: {e}"),
+                )
+            })
         })?;
         self.done += want as u64;
         let mut dropped = 0;

@@ -38,6 +38,17 @@ pub(crate) fn las_err(e: impl std::fmt::Display) -> IoError {
     }
 }
 
+/// Runs a call into the `las` / `laz` decoders, turning a panic of theirs on malformed data
+/// into an error (the fuzzer found one: `laz` 0.13 indexes a variable-size chunk table past its
+/// end when the data holds more chunks than the table lists).
+pub(crate) fn guarded<T>(what: &str, f: impl FnOnce() -> Result<T, IoError>) -> Result<T, IoError> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|_| {
+        Err(las_err(format!(
+            "{what}: malformed LAZ data (the decoder gave up on it)"
+        )))
+    })
+}
+
 /// Whether `bytes` start with the LAS file signature `LASF` (LAS and LAZ alike).
 pub(crate) fn looks_like_las(bytes: &[u8]) -> bool {
     bytes.starts_with(b"LASF")
@@ -125,10 +136,11 @@ fn read_from(mut reader: las::Reader, limits: &ReadLimits) -> Result<PointCloud,
     let mut read = 0u64;
     while read < declared {
         let want = (declared - read).min(batch_points);
-        let n = reader.fill_points(want, &mut batch).map_err(|e| {
-            las_err(format!(
-                "point {read} of the {declared} the header declares: {e}"
-            ))
+        let at = format!("point {read} of the {declared} the header declares");
+        let n = guarded(&at, || {
+            reader
+                .fill_points(want, &mut batch)
+                .map_err(|e| las_err(format!("{at}: {e}")))
         })?;
         if n == 0 {
             return Err(las_err(format!(
@@ -186,7 +198,9 @@ pub fn read_las(bytes: Vec<u8>) -> Result<PointCloud, IoError> {
 pub fn read_las_with(bytes: Vec<u8>, limits: &ReadLimits) -> Result<PointCloud, IoError> {
     check_header(&bytes, limits)?;
     read_from(
-        las::Reader::new(Cursor::new(bytes)).map_err(las_err)?,
+        guarded("LAS header", || {
+            las::Reader::new(Cursor::new(bytes)).map_err(las_err)
+        })?,
         limits,
     )
 }
@@ -313,9 +327,9 @@ impl LasStream {
         let reader = std::io::BufReader::with_capacity(1 << 16, file);
         self.decoder = Some(match &self.laz {
             None => LasDecoder::Plain(reader),
-            Some(vlr) => LasDecoder::Laz(Box::new(
-                laz::LasZipDecompressor::new(reader, vlr.clone()).map_err(las_err)?,
-            )),
+            Some(vlr) => LasDecoder::Laz(Box::new(guarded("LAZ chunk table", || {
+                laz::LasZipDecompressor::new(reader, vlr.clone()).map_err(las_err)
+            })?)),
         });
         self.read = 0;
         self.dropped = 0;
@@ -341,7 +355,11 @@ impl LasStream {
             };
             match self.decoder.as_mut() {
                 Some(LasDecoder::Plain(r)) => r.read_exact(&mut self.buf).map_err(ended)?,
-                Some(LasDecoder::Laz(d)) => d.decompress_many(&mut self.buf).map_err(ended)?,
+                Some(LasDecoder::Laz(d)) => {
+                    let at = format!("point {read} of the {declared} the header declares");
+                    let buf = &mut self.buf;
+                    guarded(&at, || d.decompress_many(buf).map_err(ended))?
+                }
                 None => return Err(las_err("the stream is closed")),
             }
             self.read += want as u64;

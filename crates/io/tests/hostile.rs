@@ -3,7 +3,7 @@
 //! checked from the header, non-regular files, long headers, byte order marks, ASCII PLY rows.
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 use gtd_io::{
@@ -224,4 +224,26 @@ fn the_reader_tells_whether_coordinates_were_f32() {
             .unwrap()
             .f32_coordinates
     );
+}
+
+/// Inputs the `las_reader` fuzz target found (fuzz/fuzz_targets/las_reader.rs): each is an
+/// error naming what failed, never a panic, in every reader that accepts the file's kind.
+#[test]
+fn fuzzer_findings_in_laz_files_are_errors() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz");
+    // Variable-size chunks, more of them in the data than the chunk table lists: `laz` 0.13
+    // indexed the table past its end (a panic).
+    let path = dir.join("laz-chunk-table-short.laz");
+    let bytes = std::fs::read(&path).unwrap();
+    let e = gtd_io::read_las(bytes).unwrap_err().to_string();
+    assert!(e.contains("malformed LAZ data"), "{e}");
+    let streamed =
+        gtd_io::LasStream::open(&path, &gtd_io::ReadLimits::default()).and_then(|mut s| {
+            use gtd_io::PointSource;
+            let mut out = Vec::new();
+            while s.read_chunk(4096, &mut out)? > 0 {}
+            Ok(out.len())
+        });
+    let e = streamed.unwrap_err();
+    assert_eq!(e.path(), Some(path.as_path()), "{e}");
 }
