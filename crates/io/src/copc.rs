@@ -381,6 +381,24 @@ impl NodeReader {
         file.file
             .read_exact(&mut bytes[8..])
             .map_err(|e| copc_err(field(), node.offset, format!("chunk: {e}")))?;
+        // The layer sizes the chunk declares must fit in it (`laz` sizes buffers by them).
+        let chunk_bytes = |at: u64| {
+            let a = usize::try_from(at).ok()?;
+            bytes
+                .get(a..a.checked_add(8)?)
+                .and_then(|b| <[u8; 8]>::try_from(b).ok())
+        };
+        let end = 8 + node.byte_size;
+        if let Some(o) = crate::las::oversized_layered_chunk(3, &file.laz, 8, end, &chunk_bytes) {
+            return Err(copc_err(
+                field(),
+                node.offset,
+                format!(
+                    "chunk: its layers declare {} bytes, the node's chunk has {} for them",
+                    o.declared, o.room
+                ),
+            ));
+        }
         let mut table = laz::laszip::ChunkTable::with_capacity(1);
         table.push(laz::laszip::ChunkTableEntry {
             point_count: node.point_count,

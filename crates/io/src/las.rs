@@ -67,8 +67,9 @@ fn check_header(bytes: &[u8], limits: &ReadLimits) -> Result<(), IoError> {
     if raw.point_data_record_format & 0x80 != 0 {
         let data_start = u64::from(raw.offset_to_point_data);
         let mut cursor = Cursor::new(bytes);
-        let (_, compressor) = find_laszip_vlr_and_compressor(&mut cursor, &raw, data_start)?;
-        check_chunk_table(compressor, data_start, len, &fetch)?;
+        let (vlr, compressor) = find_laszip_vlr_and_compressor(&mut cursor, &raw, data_start)?;
+        let end = check_chunk_table(compressor, data_start, len, &fetch)?;
+        check_layered_chunks(compressor, &vlr, data_start.saturating_add(8), end, &fetch)?;
     }
     Ok(())
 }
@@ -292,7 +293,8 @@ impl LasStream {
         let mut record_len = usize::from(raw.point_data_record_length);
         let laz = if compressed {
             let (vlr, compressor) = find_laszip_vlr_and_compressor(&mut file, &raw, data_start)?;
-            check_chunk_table(compressor, data_start, len, &fetch)?;
+            let end = check_chunk_table(compressor, data_start, len, &fetch)?;
+            check_layered_chunks(compressor, &vlr, data_start.saturating_add(8), end, &fetch)?;
             record_len = usize::try_from(vlr.items_size()).unwrap_or(usize::MAX);
             Some(vlr)
         } else {
@@ -397,10 +399,10 @@ pub(crate) fn check_chunk_table(
     data_start: u64,
     len: u64,
     fetch: &dyn Fn(u64) -> Option<[u8; 8]>,
-) -> Result<(), IoError> {
+) -> Result<u64, IoError> {
     // 1 (point-wise) has no table; only 2 and 3 (chunked) read one.
     if !matches!(compressor, 2 | 3) {
-        return Ok(());
+        return Ok(len);
     }
     let offset_after = |at: u64| fetch(at).map(i64::from_le_bytes);
     let start = i64::try_from(data_start).unwrap_or(i64::MAX);
@@ -409,13 +411,13 @@ pub(crate) fn check_chunk_table(
         _ => match len.checked_sub(8).and_then(offset_after) {
             Some(at) if at > start => at,
             // No table: `laz` reads none (and refuses variable-size chunks without one).
-            _ => return Ok(()),
+            _ => return Ok(len),
         },
     };
     let table = table.unsigned_abs();
     // Version (u32) and chunk count (u32); a table cut short fails in `laz` before allocating.
     let Some(head) = fetch(table) else {
-        return Ok(());
+        return Ok(len);
     };
     let chunks = u64::from(u32::from_le_bytes([head[4], head[5], head[6], head[7]]));
     let data = table.saturating_sub(data_start.saturating_add(8));
@@ -426,7 +428,88 @@ pub(crate) fn check_chunk_table(
              data before it hold at most {most}"
         )));
     }
-    Ok(())
+    Ok(table.min(len))
+}
+
+/// Layers a LAZ item has in a layered (LAS 1.4, compressor 3) chunk; `None` for an item type
+/// of the point-wise compressors.
+fn layers_of(item: &laz::LazItem) -> Option<u64> {
+    use laz::LazItemType;
+    match item.item_type() {
+        LazItemType::Point14 => Some(9),
+        LazItemType::RGB14 | LazItemType::WavePacket14 => Some(1),
+        LazItemType::RGBNIR14 => Some(2),
+        LazItemType::Byte14(n) => Some(u64::from(n)),
+        _ => None,
+    }
+}
+
+/// Checks the layer sizes of every layered chunk from `first` up to `end` (the chunk table or
+/// the end of the file) before `laz` reads them: `laz` sizes a buffer to each declared layer
+/// (up to 4 GiB) before reading it. A chunk is its first point whole, a point count (u32), one
+/// size (u32) per layer, then the layers; the layers must fit before `end`, and the next chunk
+/// follows them. `fetch(at)` reads the 8 bytes at offset `at` (the chunk walk stops where it
+/// cannot read: `laz` then fails on the short read before allocating).
+pub(crate) fn check_layered_chunks(
+    compressor: u16,
+    vlr: &laz::LazVlr,
+    first: u64,
+    end: u64,
+    fetch: &dyn Fn(u64) -> Option<[u8; 8]>,
+) -> Result<(), IoError> {
+    match oversized_layered_chunk(compressor, vlr, first, end, fetch) {
+        Some(LayeredChunkOverflow { at, declared, room }) => Err(las_err(format!(
+            "LAZ chunk at byte {at}: its layers declare {declared} bytes, {room} remain before \
+             byte {end}"
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// A layered chunk whose layers do not fit: where it starts, what its layers declare and the
+/// bytes there are for them.
+pub(crate) struct LayeredChunkOverflow {
+    pub(crate) at: u64,
+    pub(crate) declared: u64,
+    pub(crate) room: u64,
+}
+
+/// The first chunk [`check_layered_chunks`] refuses, if any.
+pub(crate) fn oversized_layered_chunk(
+    compressor: u16,
+    vlr: &laz::LazVlr,
+    first: u64,
+    end: u64,
+    fetch: &dyn Fn(u64) -> Option<[u8; 8]>,
+) -> Option<LayeredChunkOverflow> {
+    if compressor != 3 {
+        return None;
+    }
+    let layers = vlr.items().iter().map(layers_of).sum::<Option<u64>>()?;
+    // A u32 at `at`, also the last 4 bytes of the file.
+    let u32_at = |at: u64| {
+        fetch(at)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .or_else(|| {
+                fetch(at.checked_sub(4)?).map(|b| u32::from_le_bytes([b[4], b[5], b[6], b[7]]))
+            })
+    };
+    let record = vlr.items_size();
+    let mut at = first;
+    while at < end {
+        let sizes = at.saturating_add(record).saturating_add(4);
+        let mut declared = 0u64;
+        for layer in 0..layers {
+            declared = declared.saturating_add(u64::from(u32_at(sizes.saturating_add(4 * layer))?));
+        }
+        let body = sizes.saturating_add(4 * layers);
+        let room = end.saturating_sub(body);
+        if declared > room {
+            return Some(LayeredChunkOverflow { at, declared, room });
+        }
+        at = body + declared;
+    }
+    None
 }
 
 /// The LASzip VLR of a LAZ file (user id `laszip encoded`, record 22204), read from the VLRs

@@ -232,11 +232,15 @@ fn the_reader_tells_whether_coordinates_were_f32() {
 fn fuzzer_findings_in_laz_files_are_errors() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz");
     // Variable-size chunks, more of them in the data than the chunk table lists: `laz` 0.13
-    // indexed the table past its end (a panic).
+    // indexed the table past its end (a panic, now caught); the layer check refuses this one
+    // before that.
     let path = dir.join("laz-chunk-table-short.laz");
     let bytes = std::fs::read(&path).unwrap();
     let e = gtd_io::read_las(bytes).unwrap_err().to_string();
-    assert!(e.contains("malformed LAZ data"), "{e}");
+    assert!(
+        e.contains("malformed LAZ data") || e.contains("layers declare"),
+        "{e}"
+    );
     let streamed =
         gtd_io::LasStream::open(&path, &gtd_io::ReadLimits::default()).and_then(|mut s| {
             use gtd_io::PointSource;
