@@ -10,7 +10,13 @@ const LIMITS: gtd_io::ReadLimits = gtd_io::ReadLimits {
     max_points: 1 << 20,
 };
 
-fuzz_target!(|data: &[u8]| {
+fuzz_target!(
+    // libfuzzer-sys aborts on every panic, even one the code under test catches. gtd-io runs
+    // the `laz` decoder guarded (`catch_unwind`: laz 0.13 panics on some corrupt arithmetic-coded
+    // data), so caught panics are errors here as in gtd; an uncaught one still reaches
+    // libfuzzer-sys's own `catch_unwind`, which aborts: a crash.
+    init: std::panic::set_hook(Box::new(|_| {})),
+    |data: &[u8]| {
     if let Ok(cloud) = gtd_io::read_las_with(data.to_vec(), &LIMITS) {
         assert!(
             cloud.points.iter().all(|p| p.is_finite()),
@@ -45,4 +51,5 @@ fuzz_target!(|data: &[u8]| {
             assert!(out.iter().all(|p| p.is_finite()), "non-finite COPC point");
         }
     }
-});
+}
+);

@@ -193,7 +193,14 @@ fn run_target(
         .map_err(|e| format!("{}: {e}", log_path.display()))?;
     let mut cmd = crate::cargo();
     cmd.env("RUSTC_BOOTSTRAP", "1")
-        .args(["fuzz", "run", "--sanitizer", &options.sanitizer, target])
+        .args(["fuzz", "run", "--sanitizer", &options.sanitizer]);
+    // `laz` asserts properties of decoded symbols with `debug_assert!`, which hostile data
+    // breaks; gtd's builds compile them out, so this target is fuzzed as built (`-O`: release,
+    // no debug assertions), where only real panics and allocations count.
+    if target == "las_reader" {
+        cmd.arg("-O");
+    }
+    cmd.arg(target)
         .arg(&scratch)
         .arg(&seeds)
         .arg("--")
