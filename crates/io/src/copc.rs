@@ -31,7 +31,10 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 
-use crate::las::{check_header_in, find_laszip_vlr, las_err, LAS_HEADER_MAX, VLR_HEADER_BYTES};
+use crate::las::{
+    check_header_in, fetch_8, find_laszip_vlr, las_err, open_with_prefix, LAS_HEADER_MAX,
+    VLR_HEADER_BYTES,
+};
 use crate::{IoError, ReadLimits, WithPath, LAS_BATCH_BYTES, LAS_BATCH_POINTS};
 
 /// Bytes of the COPC info VLR's payload.
@@ -188,19 +191,8 @@ impl CopcFile {
     }
 
     fn open_inner(path: &Path, limits: &ReadLimits) -> Result<Self, IoError> {
-        let mut file = std::fs::File::open(path)?;
-        let len = file.metadata()?.len();
-        let mut prefix = Vec::new();
-        (&mut file)
-            .take(LAS_HEADER_MAX + VLR_HEADER_BYTES)
-            .read_to_end(&mut prefix)?;
-        let fetch = |at: u64| {
-            let mut f = std::fs::File::open(path).ok()?;
-            f.seek(SeekFrom::Start(at)).ok()?;
-            let mut b = [0u8; 8];
-            f.read_exact(&mut b).ok()?;
-            Some(b)
-        };
+        let (mut file, len, prefix) = open_with_prefix(path, LAS_HEADER_MAX + VLR_HEADER_BYTES)?;
+        let fetch = |at: u64| fetch_8(path, at);
         let (raw, declared) = check_header_in(&prefix, len, &fetch, limits)?;
         let info_at = copc_vlr_at(&prefix).ok_or_else(|| {
             copc_err(

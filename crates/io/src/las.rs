@@ -220,6 +220,31 @@ pub fn read_las_file_with(path: &Path, limits: &ReadLimits) -> Result<PointCloud
     read_las_with(bytes, limits).with_path(path)
 }
 
+/// Opens `path` and reads its first `prefix_len` bytes (the headers a reader parses first):
+/// the file, its length and those bytes.
+pub(crate) fn open_with_prefix(
+    path: &Path,
+    prefix_len: u64,
+) -> Result<(std::fs::File, u64, Vec<u8>), IoError> {
+    use std::io::Read;
+    let mut file = std::fs::File::open(path)?;
+    let len = file.metadata()?.len();
+    let mut prefix = Vec::new();
+    (&mut file).take(prefix_len).read_to_end(&mut prefix)?;
+    Ok((file, len, prefix))
+}
+
+/// The 8 bytes at offset `at` of the file `path` (`None` past its end): the `fetch` of
+/// [`check_header_in`] and the LAZ checks for a file on disk.
+pub(crate) fn fetch_8(path: &Path, at: u64) -> Option<[u8; 8]> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = std::fs::File::open(path).ok()?;
+    f.seek(SeekFrom::Start(at)).ok()?;
+    let mut b = [0u8; 8];
+    f.read_exact(&mut b).ok()?;
+    Some(b)
+}
+
 /// Size of the largest LAS public header (1.4) read before parsing it.
 pub(crate) const LAS_HEADER_MAX: u64 = 375;
 /// Size of a (legacy) VLR header.
@@ -270,18 +295,8 @@ impl LasStream {
     }
 
     fn open_inner(path: &Path, limits: &ReadLimits) -> Result<Self, IoError> {
-        use std::io::{Read, Seek, SeekFrom};
-        let mut file = std::fs::File::open(path)?;
-        let len = file.metadata()?.len();
-        let mut prefix = Vec::new();
-        (&mut file).take(LAS_HEADER_MAX).read_to_end(&mut prefix)?;
-        let fetch = |at: u64| {
-            let mut f = std::fs::File::open(path).ok()?;
-            f.seek(SeekFrom::Start(at)).ok()?;
-            let mut b = [0u8; 8];
-            f.read_exact(&mut b).ok()?;
-            Some(b)
-        };
+        let (mut file, len, prefix) = open_with_prefix(path, LAS_HEADER_MAX)?;
+        let fetch = |at: u64| fetch_8(path, at);
         let (raw, declared) = check_header_in(&prefix, len, &fetch, limits)?;
         let data_start = u64::from(raw.offset_to_point_data);
         if data_start > len {

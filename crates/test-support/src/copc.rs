@@ -143,7 +143,7 @@ pub fn write_copc(
     };
     let root_at = evlr_start + 60;
     let mut pages: Vec<u8> = Vec::new();
-    if sub_pages {
+    let root_size = if sub_pages {
         // Root page: the root node and one page entry per level-1 subtree.
         let mut subtrees: BTreeMap<[i32; 3], Vec<Entry>> = BTreeMap::new();
         let mut root = Vec::new();
@@ -174,50 +174,32 @@ pub fn write_copc(
             pages.extend_from_slice(&entry_bytes(e));
         }
         pages.extend_from_slice(&subs);
-        finish(
-            data_start,
-            evlr_start,
-            root_at,
-            root_size,
-            pages,
-            data,
-            laz_vlr,
-            &raw,
-            &order,
-            lo,
-            hi,
-            center,
-            half,
-            scale,
-            offset,
-            points.len(),
-            nodes.len(),
-        )
+        root_size
     } else {
         for e in &entries {
             pages.extend_from_slice(&entry_bytes(e));
         }
-        let root_size = pages.len() as u64;
-        finish(
-            data_start,
-            evlr_start,
-            root_at,
-            root_size,
-            pages,
-            data,
-            laz_vlr,
-            &raw,
-            &order,
-            lo,
-            hi,
-            center,
-            half,
-            scale,
-            offset,
-            points.len(),
-            nodes.len(),
-        )
-    }
+        pages.len() as u64
+    };
+    finish(
+        data_start,
+        evlr_start,
+        root_at,
+        root_size,
+        pages,
+        data,
+        laz_vlr,
+        &raw,
+        &order,
+        lo,
+        hi,
+        center,
+        half,
+        scale,
+        offset,
+        points.len(),
+        nodes.len(),
+    )
 }
 
 #[allow(clippy::too_many_arguments)]
