@@ -309,6 +309,7 @@ impl DepthEncoding {
     /// let sim = DepthEncoding::Normalized { near: 0.28, far: 1.5 };
     /// assert_eq!(sim.decode(65535), Some(1.5));
     /// ```
+    #[inline]
     pub fn decode(&self, raw: u16) -> Option<f64> {
         if raw == 0 {
             return None;
@@ -384,6 +385,7 @@ impl RangeLimits {
     }
 
     /// Whether `depth` lies in `[min, max]` (false for NaN).
+    #[inline]
     pub fn contains(&self, depth: f64) -> bool {
         depth >= self.min && depth <= self.max
     }
@@ -612,6 +614,31 @@ impl Camera {
         image: &DepthImage,
         out: &mut Vec<DVec3>,
     ) -> Result<(), CameraError> {
+        self.back_project_rows(image, 0..self.intrinsics.height, |p| out.push(p))
+    }
+
+    /// Visits the points of image rows `rows` (clamped to the image) in the order of
+    /// [`Camera::back_project`], without collecting them: `visit` gets exactly the points
+    /// `back_project` returns for those rows, bit for bit. Lets a caller fuse the back-projection
+    /// with what it does next (the merge stage transforms and bins them) over bands of rows.
+    ///
+    /// ```rust
+    /// use gtd_camera::{Camera, DepthImage};
+    /// let camera = Camera::d435i();
+    /// let image = DepthImage::filled(640, 360, 1000).unwrap();
+    /// let mut count = 0;
+    /// camera.back_project_rows(&image, 10..12, |_| count += 1).unwrap();
+    /// assert_eq!(count, 2 * 640);
+    /// ```
+    ///
+    /// # Errors
+    /// As [`Camera::back_project`]; nothing is visited on error.
+    pub fn back_project_rows(
+        &self,
+        image: &DepthImage,
+        rows: std::ops::Range<u32>,
+        mut visit: impl FnMut(DVec3),
+    ) -> Result<(), CameraError> {
         self.validate()?;
         let k = &self.intrinsics;
         if image.width != k.width || image.height != k.height {
@@ -627,14 +654,21 @@ impl Camera {
             .map(|i| (f64::from(i) + 0.5 - k.cu) / k.fu)
             .collect();
         let width = column_slope.len();
-        for (row, samples) in (0..k.height).zip(image.data.chunks_exact(width)) {
+        let first = rows.start.min(k.height);
+        let end = rows.end.clamp(first, k.height);
+        let skip = first as usize * width;
+        let band = image
+            .data
+            .get(skip..end as usize * width)
+            .unwrap_or_default();
+        for (row, samples) in (first..end).zip(band.chunks_exact(width)) {
             let row_slope = (f64::from(row) + 0.5 - k.cv) / k.fv;
             for (&raw, &x_slope) in samples.iter().zip(&column_slope) {
                 let Some(depth) = self.encoding.decode(raw) else {
                     continue;
                 };
                 if self.range.contains(depth) {
-                    out.push(DVec3::new(x_slope * depth, row_slope * depth, depth));
+                    visit(DVec3::new(x_slope * depth, row_slope * depth, depth));
                 }
             }
         }
@@ -777,11 +811,13 @@ impl Pose {
     }
 
     /// `R·p + t`.
+    #[inline]
     pub fn transform_point(&self, p: DVec3) -> DVec3 {
         self.rotation * p + self.translation
     }
 
     /// `R·v` (directions are not translated).
+    #[inline]
     pub fn transform_vector(&self, v: DVec3) -> DVec3 {
         self.rotation * v
     }

@@ -73,6 +73,26 @@ fn main() {
         "merge: 6 images -> {merged} points, best of 5: {:.1} ms",
         best_merge * 1e3
     );
+    // The real-time front end, merge → finite check → downsample at 1 cm, against the fused
+    // scan (every buffer dropped inside the timed span).
+    let (mut best_steps, mut best_fused) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..10 {
+        let start = Instant::now();
+        let merged = gtd_merge::merge(&rig, &images).unwrap();
+        assert!(merged.iter().all(|p| p.is_finite()));
+        let steps = gtd_merge::voxel_downsample(&merged, 0.01).unwrap();
+        drop(merged);
+        best_steps = best_steps.min(start.elapsed().as_secs_f64());
+        let start = Instant::now();
+        let fused = gtd_merge::merge_downsample(&rig, &images, 0.01).unwrap();
+        best_fused = best_fused.min(start.elapsed().as_secs_f64());
+        assert_eq!(fused.points, steps);
+    }
+    println!(
+        "merge + downsample 1 cm, best of 10: {:.1} ms in steps, {:.1} ms fused",
+        best_steps * 1e3,
+        best_fused * 1e3
+    );
     for (order, cloud) in [("random order", &cloud), ("scan order", &scan)] {
         for leaf in [0.005, 0.01, 0.02] {
             let mut best = f64::INFINITY;

@@ -11,6 +11,10 @@
 //! * [`retain_finite`] — drops non-finite points.
 //! * [`voxel_downsample`] — voxel-grid centroid filter (one point per occupied leaf, at the
 //!   centroid of its points), the first "downsampling" step of the pipeline.
+//! * [`ScannedRig`] / [`merge_downsample`] — the three in one for the real-time cycle: the
+//!   images back-projected and transformed in parallel bands of rows into one buffer, counted
+//!   and bounded on the way, and the bands binned straight into the downsampling as runs of
+//!   same-leaf points; bit for bit `voxel_downsample` of the merged cloud's finite points.
 //!
 //! # Frames
 //!
@@ -298,10 +302,16 @@ pub fn merge_per_camera(rig: &Rig, images: &[DepthImage]) -> Result<Vec<Vec<DVec
                 source,
             };
             mounted.pose.validate().map_err(named)?;
-            let mut points = mounted.camera.back_project(image).map_err(named)?;
-            for p in &mut points {
-                *p = mounted.pose.transform_point(*p);
-            }
+            // Back-projection and transform in one pass (the same points as transforming
+            // `back_project`'s output).
+            let mut points = Vec::new();
+            let pose = mounted.pose;
+            mounted
+                .camera
+                .back_project_rows(image, 0..mounted.camera.intrinsics.height, |p| {
+                    points.push(pose.transform_point(p));
+                })
+                .map_err(named)?;
             Ok(points)
         })
         // Indexed parallel collect keeps rig order, and the first error in rig order wins.
@@ -321,6 +331,270 @@ pub fn merge_per_camera(rig: &Rig, images: &[DepthImage]) -> Result<Vec<Vec<DVec
 pub fn merge(rig: &Rig, images: &[DepthImage]) -> Result<Vec<DVec3>, MergeError> {
     let per_camera = merge_per_camera(rig, images)?;
     Ok(per_camera.concat())
+}
+
+/// What [`merge_downsample`] returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MergedDownsample {
+    /// Points of the merged cloud, as many as [`merge`] returns.
+    pub merged: usize,
+    /// Of these, the points with a non-finite coordinate (left out, as by [`retain_finite`]).
+    pub non_finite: usize,
+    /// The downsampled cloud: bit for bit `voxel_downsample` of the merged cloud's finite
+    /// points.
+    pub points: Vec<DVec3>,
+}
+
+/// Image rows per band of `band_pixels` pixels (at least one row).
+fn band_rows(width: u32, band_pixels: usize) -> u32 {
+    u32::try_from(band_pixels)
+        .unwrap_or(u32::MAX)
+        .checked_div(width)
+        .unwrap_or(1)
+        .max(1)
+}
+
+/// One band of image rows of one camera.
+struct Band<'a> {
+    mounted: &'a MountedCamera,
+    image: &'a DepthImage,
+    rows: std::ops::Range<u32>,
+}
+
+impl Band<'_> {
+    /// Pixels in the band (an upper bound of its points).
+    fn pixels(&self) -> usize {
+        let width = self.mounted.camera.intrinsics.width as usize;
+        width * self.rows.len()
+    }
+
+    /// Visits the band's robot-frame points in `merge`'s order (the camera was validated).
+    fn for_each_point(&self, mut visit: impl FnMut(DVec3)) {
+        let pose = self.mounted.pose;
+        // Validated by `ScannedRig::scan` first, so this cannot fail; on failure nothing is
+        // visited.
+        let _ = self
+            .mounted
+            .camera
+            .back_project_rows(self.image, self.rows.clone(), |p| {
+                visit(pose.transform_point(p));
+            });
+    }
+}
+
+/// [`merge`], [`retain_finite`] and [`voxel_downsample`] in one, without the concatenated
+/// cloud (1.4 M points, 33 MB for the SCAR-E rig) and the passes over it: [`ScannedRig::scan`],
+/// then [`ScannedRig::downsample`]. The result equals `voxel_downsample(&finite, leaf)` with
+/// `finite` the merged cloud after `retain_finite`, bit for bit, whatever the thread count.
+///
+/// ```rust
+/// use gtd_camera::DepthImage;
+/// use gtd_merge::{merge, merge_downsample, voxel_downsample, Rig};
+///
+/// let rig = Rig::scar_e();
+/// let images: Vec<DepthImage> =
+///     rig.cameras.iter().map(|_| DepthImage::filled(640, 360, 1000).unwrap()).collect();
+/// let fused = merge_downsample(&rig, &images, 0.05).unwrap();
+/// let cloud = merge(&rig, &images).unwrap();
+/// assert_eq!(fused.merged, cloud.len());
+/// assert_eq!(fused.points, voxel_downsample(&cloud, 0.05).unwrap());
+/// ```
+///
+/// # Errors
+/// Those of [`merge`] (checked first), then those of [`voxel_downsample`] for the finite
+/// points (an invalid `leaf`, a grid of more than 2^63 leaves).
+pub fn merge_downsample(
+    rig: &Rig,
+    images: &[DepthImage],
+    leaf: f64,
+) -> Result<MergedDownsample, MergeError> {
+    let scan = ScannedRig::scan(rig, images)?;
+    Ok(MergedDownsample {
+        merged: scan.merged(),
+        non_finite: scan.non_finite(),
+        points: scan.downsample(leaf)?,
+    })
+}
+
+/// A rig's merged cloud, held as bands of image rows with its counts and bounding box: the
+/// first pass of [`merge_downsample`]. [`ScannedRig::scan`] back-projects and transforms every
+/// pixel in one pass, in parallel over bands of about 2^15 pixels, keeping each band's finite
+/// points and folding the bounding box on the way; [`ScannedRig::downsample`] bins the bands
+/// straight into the downsampling's bucket sort (no concatenated cloud, no separate finiteness
+/// and bounds passes over it). A leaf's centroid depends only on its set of points (see
+/// [`voxel_downsample`]), not on how the cloud is chunked, so the bands change no bit of the
+/// result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScannedRig {
+    /// A slot per pixel; band `b`'s points are `buffer[ranges[b]]`.
+    buffer: Vec<DVec3>,
+    ranges: Vec<std::ops::Range<usize>>,
+    merged: usize,
+    non_finite: usize,
+    bounds: Option<Bounds>,
+}
+
+/// Per-axis minimum and maximum of a set of points.
+type Bounds = (DVec3, DVec3);
+
+impl ScannedRig {
+    /// Validates the rig's images as [`merge`] does, then back-projects and transforms them.
+    ///
+    /// # Errors
+    /// As [`merge`].
+    pub fn scan(rig: &Rig, images: &[DepthImage]) -> Result<Self, MergeError> {
+        Self::scan_banded(rig, images, CHUNK_LEN)
+    }
+
+    /// [`ScannedRig::scan`] over bands of about `band_pixels` pixels (the tests vary it).
+    fn scan_banded(
+        rig: &Rig,
+        images: &[DepthImage],
+        band_pixels: usize,
+    ) -> Result<Self, MergeError> {
+        if images.len() != rig.cameras.len() {
+            return Err(MergeError::ImageCountMismatch {
+                expected: rig.cameras.len(),
+                actual: images.len(),
+            });
+        }
+        let mut bands = Vec::new();
+        for (mounted, image) in rig.cameras.iter().zip(images) {
+            let named = |source| MergeError::Camera {
+                camera: mounted.name.clone(),
+                source,
+            };
+            mounted.pose.validate().map_err(named)?;
+            // Validates the camera and the image size, visiting no row.
+            mounted
+                .camera
+                .back_project_rows(image, 0..0, |_| {})
+                .map_err(named)?;
+            let height = mounted.camera.intrinsics.height;
+            let step = band_rows(mounted.camera.intrinsics.width, band_pixels);
+            let mut first = 0;
+            while first < height {
+                let end = first.saturating_add(step).min(height);
+                bands.push(Band {
+                    mounted,
+                    image,
+                    rows: first..end,
+                });
+                first = end;
+            }
+        }
+        // One buffer of a slot per pixel, each band writing its points at the start of its
+        // pixels' range: one large allocation (the kernel can back it with huge pages) instead
+        // of many band-sized ones that fault in every 4 KiB page each frame.
+        let mut buffer = vec![DVec3::ZERO; bands.iter().map(Band::pixels).sum()];
+        let mut slices = Vec::with_capacity(bands.len());
+        let mut rest = buffer.as_mut_slice();
+        for band in &bands {
+            let (slice, tail) = rest.split_at_mut(band.pixels().min(rest.len()));
+            slices.push(slice);
+            rest = tail;
+        }
+        let per_band: Vec<(usize, usize, Option<Bounds>)> = bands
+            .par_iter()
+            .zip(slices)
+            .map(|(band, slots)| {
+                let (mut count, mut non_finite) = (0usize, 0usize);
+                let mut bounds: Option<Bounds> = None;
+                band.for_each_point(|p| {
+                    if !p.is_finite() {
+                        non_finite += 1;
+                        return;
+                    }
+                    if let Some(slot) = slots.get_mut(count) {
+                        *slot = p;
+                        count += 1;
+                    }
+                    bounds = Some(match bounds {
+                        Some((lo, hi)) => (lo.min(p), hi.max(p)),
+                        None => (p, p),
+                    });
+                });
+                (count, non_finite, bounds)
+            })
+            .collect();
+        let non_finite: usize = per_band.iter().map(|b| b.1).sum();
+        let merged = non_finite + per_band.iter().map(|b| b.0).sum::<usize>();
+        let bounds = per_band
+            .iter()
+            .filter_map(|b| b.2)
+            .reduce(|(lo_a, hi_a), (lo_b, hi_b)| (lo_a.min(lo_b), hi_a.max(hi_b)));
+        let mut start = 0;
+        let ranges = bands
+            .iter()
+            .zip(&per_band)
+            .map(|(band, &(count, _, _))| {
+                let range = start..start + count;
+                start += band.pixels();
+                range
+            })
+            .collect();
+        Ok(Self {
+            buffer,
+            ranges,
+            merged,
+            non_finite,
+            bounds,
+        })
+    }
+
+    /// The bands' points, in rig and row order.
+    fn bands(&self) -> impl Iterator<Item = &[DVec3]> {
+        self.ranges
+            .iter()
+            .map(|range| self.buffer.get(range.clone()).unwrap_or_default())
+    }
+
+    /// Points of the merged cloud, as many as [`merge`] returns.
+    pub fn merged(&self) -> usize {
+        self.merged
+    }
+
+    /// Of these, the points with a non-finite coordinate.
+    pub fn non_finite(&self) -> usize {
+        self.non_finite
+    }
+
+    /// The merged cloud's finite points in [`merge`]'s order: `merge` then [`retain_finite`].
+    pub fn finite_points(&self) -> Vec<DVec3> {
+        let mut points = Vec::with_capacity(self.merged - self.non_finite);
+        for band in self.bands() {
+            points.extend_from_slice(band);
+        }
+        points
+    }
+
+    /// [`voxel_downsample`] of [`ScannedRig::finite_points`], bit for bit, without collecting
+    /// them: each band is one chunk of the bucket sort, and each run of consecutive points of
+    /// one leaf (neighbouring pixels mostly are) enters it as one entry holding the integer
+    /// sums of their offsets, which the centroid adds up exactly as it adds up points.
+    ///
+    /// # Errors
+    /// As [`voxel_downsample`].
+    pub fn downsample(&self, leaf: f64) -> Result<Vec<DVec3>, MergeError> {
+        if !leaf.is_finite() || leaf <= 0.0 {
+            return Err(MergeError::InvalidParameter {
+                name: "leaf",
+                value: leaf,
+                requirement: "finite and > 0",
+            });
+        }
+        let Some((min, max)) = self.bounds else {
+            return Ok(Vec::new());
+        };
+        let (grid, key_bits) = leaf_grid(leaf, min, max)?;
+        let plan = BucketPlan::new(key_bits);
+        let bands: Vec<&[DVec3]> = self.bands().collect();
+        let chunks: Vec<SortedChunk<RunEntry>> = bands
+            .par_iter()
+            .map_init(Vec::new, |runs, band| plan.sort_runs(band, runs, &grid))
+            .collect();
+        Ok(plan.group(&chunks, &grid))
+    }
 }
 
 /// Removes every point with a NaN or infinite coordinate, keeping the order of the rest.
@@ -519,6 +793,12 @@ fn downsample_in(
     min: DVec3,
     max: DVec3,
 ) -> Result<Vec<DVec3>, MergeError> {
+    let (grid, key_bits) = leaf_grid(leaf, min, max)?;
+    Ok(downsample_by_buckets(points, &grid, key_bits))
+}
+
+/// The leaf grid from `min` to `max` and the bits of its largest leaf key.
+fn leaf_grid(leaf: f64, min: DVec3, max: DVec3) -> Result<(LeafGrid, u32), MergeError> {
     let dims_f = ((max - min) / leaf).floor() + DVec3::ONE;
     let leaves = dims_f.x * dims_f.y * dims_f.z;
     let too_large = || MergeError::GridTooLarge {
@@ -541,7 +821,7 @@ fn downsample_in(
     let grid = LeafGrid { min, leaf, dims };
     // ≤ 63, as the leaf count is ≤ 2^63.
     let key_bits = u64::BITS - (leaf_count - 1).leading_zeros();
-    Ok(downsample_by_buckets(points, &grid, key_bits))
+    Ok((grid, key_bits))
 }
 
 /// A point with the low bits of its leaf key (its leaf's offset inside its bucket).
@@ -551,16 +831,58 @@ struct Entry {
     point: DVec3,
 }
 
+/// What the grouping step sorts: something of one leaf, with the leaf's offset in its bucket.
+trait LeafItem: Copy + Default + Send + Sync {
+    /// The leaf's offset inside its bucket.
+    fn offset(&self) -> u64;
+    /// The centroid of a leaf from all its items (non-empty).
+    fn centroid(leaf: &[Self], grid: &LeafGrid) -> DVec3;
+}
+
+impl LeafItem for Entry {
+    fn offset(&self) -> u64 {
+        self.offset
+    }
+    fn centroid(leaf: &[Self], grid: &LeafGrid) -> DVec3 {
+        leaf_centroid(leaf.iter().map(|e| e.point), leaf.len(), grid)
+    }
+}
+
+/// A run of consecutive points of one leaf (a rig band's neighbouring pixels), already reduced
+/// to what [`leaf_centroid`] needs: their count, the integer sums of their unit offsets, the
+/// first point and whether every point of the run is that point bit for bit. Integer sums are
+/// associative, so summing runs instead of points changes no bit of a centroid.
+#[derive(Debug, Clone, Copy, Default)]
+struct RunEntry {
+    offset: u64,
+    head: DVec3,
+    sums: [u64; 3],
+    count: u32,
+    identical: bool,
+}
+
+/// Most points a run holds: its sums fit a `u64` (every unit offset is below 2^52).
+const MAX_RUN_LEN: u32 = 1 << (u64::BITS - FRACTION_BITS as u32);
+
+impl LeafItem for RunEntry {
+    fn offset(&self) -> u64 {
+        self.offset
+    }
+    fn centroid(leaf: &[Self], grid: &LeafGrid) -> DVec3 {
+        runs_centroid(leaf, grid)
+    }
+}
+
 /// A bucket-sorted chunk of the cloud: its entries, bucket by bucket, and where each bucket
 /// starts (`starts[b] .. starts[b + 1]`).
-struct SortedChunk {
-    entries: Vec<Entry>,
+struct SortedChunk<E = Entry> {
+    entries: Vec<E>,
     starts: Vec<usize>,
 }
 
-impl SortedChunk {
+impl<E> SortedChunk<E> {
     /// The entries of bucket `bucket` (empty when out of range).
-    fn bucket(&self, bucket: usize) -> &[Entry] {
+    fn bucket(&self, bucket: usize) -> &[E] {
         let range = self.starts.get(bucket).zip(self.starts.get(bucket + 1));
         range
             .and_then(|(&start, &end)| self.entries.get(start..end))
@@ -581,83 +903,123 @@ impl SortedChunk {
 /// A leaf's centroid depends only on its set of points (see [`leaf_centroid`]), never on their
 /// order, so neither the chunking nor the work split can change a bit of the result.
 fn downsample_by_buckets(points: &[DVec3], grid: &LeafGrid, key_bits: u32) -> Vec<DVec3> {
-    let bucket_bits = key_bits
-        .saturating_sub(COUNTING_BITS)
-        .clamp(MIN_BUCKET_BITS, MAX_BUCKET_BITS)
-        .min(key_bits);
-    let shift = key_bits - bucket_bits;
-    let bucket_count = 1usize << bucket_bits;
-    let offset_mask = (1u64 << shift) - 1;
-
+    let plan = BucketPlan::new(key_bits);
     // 1. Bucket-sort every chunk.
     let chunks: Vec<SortedChunk> = points
         .par_chunks(CHUNK_LEN)
-        .map_init(Vec::new, |keys, chunk| {
-            keys.clear();
-            keys.extend(chunk.iter().map(|p| grid.key(grid.cell(grid.scaled(*p)))));
-            let mut starts = vec![0usize; bucket_count + 1];
-            for key in keys.iter() {
-                if let Some(count) = starts.get_mut((key >> shift) as usize + 1) {
-                    *count += 1;
-                }
-            }
-            for b in 1..starts.len() {
-                let previous = starts.get(b - 1).copied().unwrap_or(0);
-                if let Some(start) = starts.get_mut(b) {
-                    *start += previous;
-                }
-            }
-            // `next[b]`: where the next entry of bucket `b` goes.
-            let mut next = starts.clone();
-            let mut entries = vec![Entry::default(); chunk.len()];
-            for (&point, &key) in chunk.iter().zip(keys.iter()) {
-                if let Some(slot) = next.get_mut((key >> shift) as usize) {
-                    if let Some(entry) = entries.get_mut(*slot) {
-                        *entry = Entry {
-                            offset: key & offset_mask,
-                            point,
-                        };
-                    }
-                    *slot += 1;
-                }
-            }
-            SortedChunk { entries, starts }
-        })
+        .map_init(Vec::new, |keys, chunk| plan.sort_chunk(chunk, keys, grid))
         .collect();
+    // 2. Group every bucket by leaf and emit its centroids.
+    plan.group(&chunks, grid)
+}
 
-    // 2. Group every bucket by leaf and emit its centroids; buckets in key order. Fixed groups
-    // of buckets per task (one output vector each) keep the task count moderate.
-    let per_group: Vec<Vec<DVec3>> = (0..bucket_count)
-        .into_par_iter()
-        .with_min_len(BUCKETS_PER_TASK)
-        .fold_chunks(BUCKETS_PER_TASK, BucketWork::default, |mut work, bucket| {
-            work.add_bucket(chunks.iter().map(|c| c.bucket(bucket)), shift, grid);
-            work
-        })
-        .map(|work| work.centroids)
-        .collect();
-    per_group.concat()
+/// How leaf keys of `key_bits` bits split into a bucket number (top bits) and the leaf's offset
+/// inside its bucket.
+struct BucketPlan {
+    shift: u32,
+    bucket_count: usize,
+    offset_mask: u64,
+}
+
+impl BucketPlan {
+    fn new(key_bits: u32) -> Self {
+        let bucket_bits = key_bits
+            .saturating_sub(COUNTING_BITS)
+            .clamp(MIN_BUCKET_BITS, MAX_BUCKET_BITS)
+            .min(key_bits);
+        let shift = key_bits - bucket_bits;
+        Self {
+            shift,
+            bucket_count: 1usize << bucket_bits,
+            offset_mask: (1u64 << shift) - 1,
+        }
+    }
+
+    /// Step 1 for one chunk (in cache): keys, a bucket histogram, and a counting-sort scatter
+    /// of the points with their offsets into bucket order. `keys` is scratch.
+    fn sort_chunk(&self, chunk: &[DVec3], keys: &mut Vec<u64>, grid: &LeafGrid) -> SortedChunk {
+        let shift = self.shift;
+        keys.clear();
+        keys.extend(chunk.iter().map(|p| grid.key(grid.cell(grid.scaled(*p)))));
+        let mut starts = vec![0usize; self.bucket_count + 1];
+        for key in keys.iter() {
+            if let Some(count) = starts.get_mut((key >> shift) as usize + 1) {
+                *count += 1;
+            }
+        }
+        for b in 1..starts.len() {
+            let previous = starts.get(b - 1).copied().unwrap_or(0);
+            if let Some(start) = starts.get_mut(b) {
+                *start += previous;
+            }
+        }
+        // `next[b]`: where the next entry of bucket `b` goes.
+        let mut next = starts.clone();
+        let mut entries = vec![Entry::default(); chunk.len()];
+        for (&point, &key) in chunk.iter().zip(keys.iter()) {
+            if let Some(slot) = next.get_mut((key >> shift) as usize) {
+                if let Some(entry) = entries.get_mut(*slot) {
+                    *entry = Entry {
+                        offset: key & self.offset_mask,
+                        point,
+                    };
+                }
+                *slot += 1;
+            }
+        }
+        SortedChunk { entries, starts }
+    }
+
+    /// Step 2: group every bucket by leaf and emit its centroids; buckets in key order. Fixed
+    /// groups of buckets per task (one output vector each) keep the task count moderate.
+    fn group<E: LeafItem>(&self, chunks: &[SortedChunk<E>], grid: &LeafGrid) -> Vec<DVec3> {
+        let per_group: Vec<Vec<DVec3>> = (0..self.bucket_count)
+            .into_par_iter()
+            .with_min_len(BUCKETS_PER_TASK)
+            .fold_chunks(
+                BUCKETS_PER_TASK,
+                BucketWork::<E>::default,
+                |mut work, bucket| {
+                    work.add_bucket(chunks.iter().map(|c| c.bucket(bucket)), self.shift, grid);
+                    work
+                },
+            )
+            .map(|work| work.centroids)
+            .collect();
+        per_group.concat()
+    }
 }
 
 /// Buckets per task of the grouping step: enough work per task to amortise its setup.
 const BUCKETS_PER_TASK: usize = 64;
 
 /// Output and reusable buffers of one task of the grouping step.
-#[derive(Default)]
-struct BucketWork {
+struct BucketWork<E> {
     centroids: Vec<DVec3>,
     counts: Vec<u32>,
-    sorted: Vec<Entry>,
+    sorted: Vec<E>,
 }
 
-impl BucketWork {
+impl<E> Default for BucketWork<E> {
+    fn default() -> Self {
+        Self {
+            centroids: Vec::new(),
+            counts: Vec::new(),
+            sorted: Vec::new(),
+        }
+    }
+}
+
+impl<E: LeafItem> BucketWork<E> {
     /// Appends the centroids of one bucket, given as its pieces from every chunk.
     fn add_bucket<'a>(
         &mut self,
-        pieces: impl Iterator<Item = &'a [Entry]> + Clone,
+        pieces: impl Iterator<Item = &'a [E]> + Clone,
         offset_bits: u32,
         grid: &LeafGrid,
-    ) {
+    ) where
+        E: 'a,
+    {
         self.sorted.clear();
         if offset_bits <= COUNTING_BITS {
             // Counting sort by offset: groups the bucket by leaf, in key order.
@@ -665,7 +1027,7 @@ impl BucketWork {
             counts.clear();
             counts.resize(1 << offset_bits, 0);
             for entry in pieces.clone().flatten() {
-                if let Some(count) = counts.get_mut(entry.offset as usize) {
+                if let Some(count) = counts.get_mut(entry.offset() as usize) {
                     *count += 1;
                 }
             }
@@ -673,9 +1035,9 @@ impl BucketWork {
             for count in counts.iter_mut() {
                 (*count, len) = (len, len + *count);
             }
-            self.sorted.resize(len as usize, Entry::default());
+            self.sorted.resize(len as usize, E::default());
             for entry in pieces.flatten() {
-                if let Some(next) = counts.get_mut(entry.offset as usize) {
+                if let Some(next) = counts.get_mut(entry.offset() as usize) {
                     if let Some(slot) = self.sorted.get_mut(*next as usize) {
                         *slot = *entry;
                     }
@@ -686,11 +1048,11 @@ impl BucketWork {
             for piece in pieces {
                 self.sorted.extend_from_slice(piece);
             }
-            self.sorted.sort_unstable_by_key(|e| e.offset);
+            self.sorted.sort_unstable_by_key(|e| e.offset());
         }
         // The hot loop of the grouping step: one centroid per run of equal offsets.
-        for leaf in self.sorted.chunk_by(|a, b| a.offset == b.offset) {
-            let centroid = leaf_centroid(leaf.iter().map(|e| e.point), leaf.len(), grid);
+        for leaf in self.sorted.chunk_by(|a, b| a.offset() == b.offset()) {
+            let centroid = E::centroid(leaf, grid);
             self.centroids.push(centroid);
         }
     }
@@ -719,18 +1081,8 @@ fn leaf_centroid(
     {
         return head;
     }
-    let cell = grid.cell(grid.scaled(head));
-    let corner = DVec3::new(cell[0] as f64, cell[1] as f64, cell[2] as f64);
-    let unit = 2f64.powi(FRACTION_BITS);
-    // Offset from the leaf corner in [0, 1) leaves, in integer units. The subtraction is exact
-    // (the corner is the truncation of the scaled value), and truncating to integer units is
-    // deterministic, which is all the order/duplicate invariance needs. The values are below
-    // 2^52, so the conversion through i64 (one instruction, unlike u64's) is exact.
-    let units = points.map(|point| {
-        ((grid.scaled(point) - corner) * unit)
-            .to_array()
-            .map(|f| f.max(0.0) as i64 as u64)
-    });
+    let corner = cell_corner(grid.cell(grid.scaled(head)));
+    let units = points.map(|point| units_in_leaf(grid.scaled(point), corner));
     // Integer sums are exact whatever their width: u64 when they cannot overflow (the common
     // case, and a cheaper add), u128 otherwise.
     let sums: [u128; 3] = if count <= MAX_U64_SUM_COUNT {
@@ -743,6 +1095,29 @@ fn leaf_centroid(
             [x + u128::from(ux), y + u128::from(uy), z + u128::from(uz)]
         })
     };
+    centroid_from_sums(sums, count, corner, grid)
+}
+
+/// A leaf's corner, in leaves, from its per-axis index.
+fn cell_corner(cell: [u64; 3]) -> DVec3 {
+    DVec3::new(cell[0] as f64, cell[1] as f64, cell[2] as f64)
+}
+
+/// Offset of a scaled point from its leaf's corner in [0, 1) leaves, in integer units of
+/// 2^-52. The subtraction is exact (the corner is the truncation of the scaled value), and
+/// truncating to integer units is deterministic, which is all the order/duplicate invariance
+/// needs. The values are below 2^52, so the conversion through i64 (one instruction, unlike
+/// u64's) is exact.
+fn units_in_leaf(scaled: DVec3, corner: DVec3) -> [u64; 3] {
+    let unit = 2f64.powi(FRACTION_BITS);
+    ((scaled - corner) * unit)
+        .to_array()
+        .map(|f| f.max(0.0) as i64 as u64)
+}
+
+/// The centroid of a leaf from the sums of its points' unit offsets and their count.
+fn centroid_from_sums(sums: [u128; 3], count: usize, corner: DVec3, grid: &LeafGrid) -> DVec3 {
+    let unit = 2f64.powi(FRACTION_BITS);
     let count = count as u128;
     // Mean in units as quotient + remainder/count: repeating every point k times multiplies the
     // sum and count by k, which leaves the quotient and the correctly rounded ratio unchanged.
@@ -755,6 +1130,110 @@ fn leaf_centroid(
         (quotient as f64 + remainder as f64 / count as f64) / unit
     }));
     grid.min + (corner + mean) * grid.leaf
+}
+
+/// The centroid of a leaf given as runs ([`RunEntry`]): exactly [`leaf_centroid`] of the runs'
+/// points. A leaf whose points are all one point keeps it; otherwise the runs' sums add up to
+/// the points' sums (integers), whose mean is taken as by [`leaf_centroid`].
+fn runs_centroid(runs: &[RunEntry], grid: &LeafGrid) -> DVec3 {
+    let Some(first) = runs.first() else {
+        return DVec3::NAN;
+    };
+    let head_bits = first.head.to_array().map(f64::to_bits);
+    if runs
+        .iter()
+        .all(|r| r.identical && r.head.to_array().map(f64::to_bits) == head_bits)
+    {
+        return first.head;
+    }
+    let count: usize = runs.iter().map(|r| r.count as usize).sum();
+    let sums: [u128; 3] = if count <= MAX_U64_SUM_COUNT {
+        let sums = runs.iter().fold([0u64; 3], |[x, y, z], r| {
+            [x + r.sums[0], y + r.sums[1], z + r.sums[2]]
+        });
+        sums.map(u128::from)
+    } else {
+        runs.iter().fold([0u128; 3], |[x, y, z], r| {
+            [
+                x + u128::from(r.sums[0]),
+                y + u128::from(r.sums[1]),
+                z + u128::from(r.sums[2]),
+            ]
+        })
+    };
+    let corner = cell_corner(grid.cell(grid.scaled(first.head)));
+    centroid_from_sums(sums, count, corner, grid)
+}
+
+impl BucketPlan {
+    /// Step 1 for one band of a rig (in cache), with runs: consecutive points of one leaf
+    /// (neighbouring pixels mostly are) become one [`RunEntry`], then a bucket histogram and a
+    /// counting-sort scatter of the runs. `runs` is scratch.
+    fn sort_runs(
+        &self,
+        chunk: &[DVec3],
+        runs: &mut Vec<RunEntry>,
+        grid: &LeafGrid,
+    ) -> SortedChunk<RunEntry> {
+        let shift = self.shift;
+        runs.clear();
+        let mut current: Option<RunEntry> = None;
+        for &point in chunk {
+            let scaled = grid.scaled(point);
+            let cell = grid.cell(scaled);
+            let key = grid.key(cell);
+            let units = units_in_leaf(scaled, cell_corner(cell));
+            if let Some(run) = current.as_mut() {
+                if run.offset == key && run.count < MAX_RUN_LEN {
+                    run.sums = [
+                        run.sums[0] + units[0],
+                        run.sums[1] + units[1],
+                        run.sums[2] + units[2],
+                    ];
+                    run.count += 1;
+                    run.identical &=
+                        point.to_array().map(f64::to_bits) == run.head.to_array().map(f64::to_bits);
+                    continue;
+                }
+                runs.push(*run);
+            }
+            // `offset` holds the whole key until the scatter.
+            current = Some(RunEntry {
+                offset: key,
+                head: point,
+                sums: units,
+                count: 1,
+                identical: true,
+            });
+        }
+        runs.extend(current);
+        let mut starts = vec![0usize; self.bucket_count + 1];
+        for run in runs.iter() {
+            if let Some(count) = starts.get_mut((run.offset >> shift) as usize + 1) {
+                *count += 1;
+            }
+        }
+        for b in 1..starts.len() {
+            let previous = starts.get(b - 1).copied().unwrap_or(0);
+            if let Some(start) = starts.get_mut(b) {
+                *start += previous;
+            }
+        }
+        let mut next = starts.clone();
+        let mut entries = vec![RunEntry::default(); runs.len()];
+        for run in runs.iter() {
+            if let Some(slot) = next.get_mut((run.offset >> shift) as usize) {
+                if let Some(entry) = entries.get_mut(*slot) {
+                    *entry = RunEntry {
+                        offset: run.offset & self.offset_mask,
+                        ..*run
+                    };
+                }
+                *slot += 1;
+            }
+        }
+        SortedChunk { entries, starts }
+    }
 }
 
 #[cfg(test)]

@@ -366,8 +366,229 @@ fn arb_cloud() -> impl Strategy<Value = (Vec<DVec3>, f64)> {
     )
 }
 
+/// `merge`, `retain_finite` and `voxel_downsample` one after the other.
+fn unfused(rig: &Rig, images: &[DepthImage], leaf: f64) -> MergedDownsample {
+    let mut cloud = merge(rig, images).unwrap();
+    let merged = cloud.len();
+    let non_finite = retain_finite(&mut cloud);
+    MergedDownsample {
+        merged,
+        non_finite,
+        points: voxel_downsample(&cloud, leaf).unwrap(),
+    }
+}
+
+fn patterned_images(width: u32, height: u32, cameras: u16) -> Vec<DepthImage> {
+    (0..cameras)
+        .map(|k| {
+            let data = (0..width * height)
+                .map(|i| ((i * 7 % 1600) as u16 + 100 * k) % 1700)
+                .collect();
+            DepthImage::new(width, height, data).unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn fused_merge_downsample_equals_the_three_steps() {
+    let rig = Rig::scar_e_with(0.4, 0.25);
+    let images = patterned_images(640, 360, 6);
+    for leaf in [0.01, 0.05, 0.003] {
+        let expected = unfused(&rig, &images, leaf);
+        let fused = merge_downsample(&rig, &images, leaf).unwrap();
+        assert_eq!(fused.merged, expected.merged);
+        assert_eq!(fused.non_finite, 0);
+        assert_eq!(bits(&fused.points), bits(&expected.points), "leaf {leaf}");
+        let one_thread = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let serial = one_thread.install(|| merge_downsample(&rig, &images, leaf).unwrap());
+        assert_eq!(bits(&serial.points), bits(&expected.points));
+    }
+    // Bands of one row and of whole images give the same result.
+    for band in [1, 640 * 7, 1 << 20] {
+        let scan = ScannedRig::scan_banded(&rig, &images, band).unwrap();
+        assert_eq!(
+            bits(&scan.downsample(0.01).unwrap()),
+            bits(&unfused(&rig, &images, 0.01).points)
+        );
+        let mut cloud = merge(&rig, &images).unwrap();
+        retain_finite(&mut cloud);
+        assert_eq!(bits(&scan.finite_points()), bits(&cloud));
+    }
+}
+
+#[test]
+fn fused_merge_downsample_reports_errors_like_merge() {
+    let rig = Rig::scar_e();
+    let images = single_pixel_images(&rig, 0, 0, 500);
+    assert_eq!(
+        merge_downsample(&rig, &images[..5], 0.01).unwrap_err(),
+        merge(&rig, &images[..5]).unwrap_err()
+    );
+    let mut wrong = images.clone();
+    wrong[3] = DepthImage::filled(64, 36, 500).unwrap();
+    let err = merge_downsample(&rig, &wrong, 0.01).unwrap_err();
+    assert_eq!(err, merge(&rig, &wrong).unwrap_err());
+    assert!(matches!(err, MergeError::Camera { ref camera, .. } if camera == "cam3"));
+    for leaf in [0.0, -1.0, f64::NAN] {
+        assert!(matches!(
+            merge_downsample(&rig, &images, leaf),
+            Err(MergeError::InvalidParameter { name: "leaf", .. })
+        ));
+    }
+    // Nothing in range: no points, nothing to downsample.
+    let empty = single_pixel_images(&rig, 0, 0, 0);
+    let none = merge_downsample(&rig, &empty, 0.01).unwrap();
+    assert_eq!((none.merged, none.non_finite, none.points.len()), (0, 0, 0));
+}
+
+#[test]
+fn fused_merge_downsample_leaves_out_non_finite_points() {
+    // f_u subnormal: column 1's ray slope is infinite, column 0's is 0.
+    let intrinsics = Intrinsics::new(2, 3, 1e-320, 1.0, 0.5, 1.5).unwrap();
+    let camera = Camera::new(
+        intrinsics,
+        DepthEncoding::Scale(0.01),
+        RangeLimits::new(0.0, 100.0).unwrap(),
+    )
+    .unwrap();
+    let rig = Rig::new(vec![MountedCamera {
+        name: "wide".into(),
+        camera,
+        pose: Pose::from_euler(0.3, 0.2, 0.1, DVec3::new(1.0, 2.0, 3.0)),
+    }])
+    .unwrap();
+    let image = DepthImage::new(2, 3, vec![100, 120, 0, 90, 130, 7]).unwrap();
+    let images = [image];
+    let expected = unfused(&rig, &images, 0.05);
+    assert_eq!((expected.merged, expected.non_finite), (5, 3));
+    assert_eq!(expected.points.len(), 2);
+    assert_eq!(merge_downsample(&rig, &images, 0.05).unwrap(), expected);
+}
+
+fn arb_small_rig() -> impl Strategy<Value = (Rig, Vec<DepthImage>, f64, usize)> {
+    let camera = (
+        1u32..9,
+        1u32..7,
+        0.5f64..8.0,
+        prop_oneof![Just(0.001), 0.0005f64..0.05],
+    );
+    let mounted = (
+        camera,
+        -PI..PI,
+        -1.0f64..1.0,
+        -1.0f64..1.0,
+        proptest::collection::vec(0u16..3000, 64),
+    );
+    (
+        proptest::collection::vec(mounted, 1..4),
+        prop_oneof![Just(0.01), Just(0.05), 0.002f64..0.3],
+        1usize..40,
+    )
+        .prop_map(|(cameras, leaf, band)| {
+            let mut mounted_cameras = Vec::new();
+            let mut images = Vec::new();
+            for (k, ((w, h, f, scale), yaw, pitch, x, raw)) in cameras.into_iter().enumerate() {
+                let intrinsics =
+                    Intrinsics::new(w, h, f, f, f64::from(w) / 2.0, f64::from(h) / 2.0).unwrap();
+                let camera = Camera::new(
+                    intrinsics,
+                    DepthEncoding::Scale(scale),
+                    RangeLimits::new(0.1, 20.0).unwrap(),
+                )
+                .unwrap();
+                mounted_cameras.push(MountedCamera {
+                    name: format!("c{k}"),
+                    camera,
+                    pose: outward_camera_pose(yaw, pitch, DVec3::new(x, -x, 0.3)),
+                });
+                let data = raw.iter().cycle().take((w * h) as usize).copied().collect();
+                images.push(DepthImage::new(w, h, data).unwrap());
+            }
+            (Rig::new(mounted_cameras).unwrap(), images, leaf, band)
+        })
+}
+
+/// `voxel_downsample` through runs of consecutive points ([`RunEntry`]), in chunks of `chunk`.
+fn downsample_by_runs(points: &[DVec3], leaf: f64, chunk: usize) -> Vec<DVec3> {
+    let Some(&first) = points.first() else {
+        return Vec::new();
+    };
+    let (min, max) = points
+        .iter()
+        .fold((first, first), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let (grid, key_bits) = leaf_grid(leaf, min, max).unwrap();
+    let plan = BucketPlan::new(key_bits);
+    let mut scratch = Vec::new();
+    let chunks: Vec<SortedChunk<RunEntry>> = points
+        .chunks(chunk)
+        .map(|c| plan.sort_runs(c, &mut scratch, &grid))
+        .collect();
+    plan.group(&chunks, &grid)
+}
+
+#[test]
+fn runs_keep_identical_leaves_and_long_runs_exact() {
+    let p = DVec3::new(0.013, 0.027, -0.004);
+    let q = DVec3::new(0.014, 0.021, -0.002);
+    let far = DVec3::new(0.5, 0.5, 0.5);
+    // A leaf of one point repeated past a run's capacity; the same with one other point in
+    // the leaf (sums past u64's count bound); runs broken by other leaves.
+    let cases = [
+        vec![p; 5000],
+        [vec![p; 5000], vec![q]].concat(),
+        [
+            vec![q],
+            vec![p; 4097],
+            vec![far; 3],
+            vec![p; 10],
+            vec![q; 2],
+        ]
+        .concat(),
+        vec![p, far, p, far, p],
+    ];
+    for (k, cloud) in cases.iter().enumerate() {
+        let expected = voxel_downsample(cloud, 0.1).unwrap();
+        for chunk in [1, 7, 4096, 1 << 15] {
+            assert_eq!(
+                bits(&downsample_by_runs(cloud, 0.1, chunk)),
+                bits(&expected),
+                "case {k}, chunk {chunk}"
+            );
+        }
+    }
+    assert_eq!(downsample_by_runs(&cases[0], 0.1, 1 << 15), vec![p]);
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(128))]
+
+    /// Runs of consecutive points give `voxel_downsample`'s leaves bit for bit, with every
+    /// point repeated (runs of identical points) or not, in any chunking.
+    #[test]
+    fn runs_match_the_filter((cloud, leaf) in arb_cloud(), repeat in 1usize..4, chunk in 1usize..64) {
+        let cloud: Vec<DVec3> = cloud
+            .iter()
+            .flat_map(|&p| std::iter::repeat_n(p, repeat))
+            .collect();
+        let expected = voxel_downsample(&cloud, leaf).unwrap();
+        prop_assert_eq!(bits(&downsample_by_runs(&cloud, leaf, chunk)), bits(&expected));
+    }
+
+    /// The fused merge and downsampling is the three steps bit for bit, for any band size.
+    #[test]
+    fn fused_merge_downsample_matches_the_steps((rig, images, leaf, band) in arb_small_rig()) {
+        let expected = unfused(&rig, &images, leaf);
+        let scan = ScannedRig::scan_banded(&rig, &images, band).unwrap();
+        prop_assert_eq!(scan.merged(), expected.merged);
+        prop_assert_eq!(scan.non_finite(), expected.non_finite);
+        prop_assert_eq!(bits(&scan.downsample(leaf).unwrap()), bits(&expected.points));
+        let mut cloud = merge(&rig, &images).unwrap();
+        retain_finite(&mut cloud);
+        prop_assert_eq!(bits(&scan.finite_points()), bits(&cloud));
+    }
 
     /// Anchored at the cloud's minimum it is the plain filter; a part of the cloud cut along
     /// leaf boundaries gives exactly the whole cloud's leaves of that part, in the same order.

@@ -199,6 +199,45 @@ pub(crate) fn interpolated_only(
         .collect())
 }
 
+/// What a run starts from.
+enum Input<'a> {
+    /// A cloud in the input frame (finite or not).
+    Cloud(&'a [DVec3]),
+    /// A rig's depth images, scanned (the merged cloud is held in bands, not concatenated).
+    Rig(gtd_merge::ScannedRig),
+}
+
+/// The finite points the frame stages start from.
+pub(crate) enum FrameInput<'a> {
+    /// The points themselves.
+    Cloud(Cow<'a, [DVec3]>),
+    /// A rig's merged cloud in bands (non-finite points left out).
+    Rig(gtd_merge::ScannedRig),
+}
+
+impl<'a> FrameInput<'a> {
+    /// The points downsampled at `leaf` (`downsample`), or all of them.
+    fn downsampled(self, downsample: bool, leaf: f64) -> Result<Vec<DVec3>, PipelineError> {
+        let failed = stage_failed("downsample");
+        match (self, downsample) {
+            (Self::Cloud(points), true) => {
+                gtd_merge::voxel_downsample(&points, leaf).map_err(failed)
+            }
+            (Self::Cloud(points), false) => Ok(points.into_owned()),
+            (Self::Rig(scan), true) => scan.downsample(leaf).map_err(failed),
+            (Self::Rig(scan), false) => Ok(scan.finite_points()),
+        }
+    }
+
+    /// The points themselves (a rig's concatenated).
+    fn into_points(self) -> Cow<'a, [DVec3]> {
+        match self {
+            Self::Cloud(points) => points,
+            Self::Rig(scan) => Cow::Owned(scan.finite_points()),
+        }
+    }
+}
+
 /// The detector: a validated config and the gripper mask built from it.
 #[derive(Debug, Clone)]
 pub struct Pipeline {
@@ -312,18 +351,13 @@ impl Pipeline {
         rig: &gtd_merge::Rig,
         images: &[gtd_camera::DepthImage],
     ) -> Result<Detection, PipelineError> {
-        let start = Instant::now();
-        let cloud = gtd_merge::merge(rig, images).map_err(stage_failed("merge"))?;
-        let merge_ms = start.elapsed().as_secs_f64() * 1e3;
-        let mut detection = self.run_cloud(&cloud, Source::Rig)?;
-        detection.timings.insert(
-            0,
-            StageTime {
-                stage: "merge",
-                ms: merge_ms,
-            },
-        );
-        Ok(detection)
+        // The merged cloud is never concatenated (docs/PERFORMANCE.md, "Real-time cycle"): the
+        // `merge` lap back-projects and transforms the images in bands of rows, counting and
+        // bounding them on the way; `downsample` bins the bands.
+        let mut clock = Clock::new();
+        let scan = gtd_merge::ScannedRig::scan(rig, images).map_err(stage_failed("merge"))?;
+        clock.lap("merge");
+        self.run_input(Input::Rig(scan), clock)
     }
 
     /// Runs every stage on a cloud in the input frame.
@@ -332,65 +366,92 @@ impl Pipeline {
     /// [`PipelineError::Stage`] naming the stage that refused the input (too few points, grid
     /// over budget, …).
     pub fn run(&self, cloud: &[DVec3]) -> Result<Detection, PipelineError> {
-        self.run_cloud(cloud, Source::Cloud)
+        self.run_input(Input::Cloud(cloud), Clock::new())
     }
 
-    fn run_cloud(&self, cloud: &[DVec3], source: Source) -> Result<Detection, PipelineError> {
-        let c = &self.config;
-        let cs = c.grid.voxel_size;
-        let mut clock = Clock::new();
-
-        // Copy the input only when there is something to drop (a sensor frame is 1.4 M points).
-        let finite: Cow<[DVec3]> = if cloud.iter().all(|p| p.is_finite()) {
-            Cow::Borrowed(cloud)
-        } else {
-            let mut owned = cloud.to_vec();
-            gtd_merge::retain_finite(&mut owned);
-            Cow::Owned(owned)
+    fn run_input(&self, input: Input<'_>, mut clock: Clock) -> Result<Detection, PipelineError> {
+        let (input_points, dropped_non_finite, source, finite) = match input {
+            Input::Cloud(cloud) => {
+                // Copy the input only when there is something to drop (a sensor frame is 1.4 M
+                // points).
+                let finite: Cow<[DVec3]> = if cloud.iter().all(|p| p.is_finite()) {
+                    Cow::Borrowed(cloud)
+                } else {
+                    let mut owned = cloud.to_vec();
+                    gtd_merge::retain_finite(&mut owned);
+                    Cow::Owned(owned)
+                };
+                let dropped = cloud.len() - finite.len();
+                (
+                    cloud.len(),
+                    dropped,
+                    Source::Cloud,
+                    FrameInput::Cloud(finite),
+                )
+            }
+            // The scan counted the non-finite points and kept only the finite ones.
+            Input::Rig(scan) => (
+                scan.merged(),
+                scan.non_finite(),
+                Source::Rig,
+                FrameInput::Rig(scan),
+            ),
         };
-        let dropped_non_finite = cloud.len() - finite.len();
-        if finite.is_empty() {
+        if input_points == dropped_non_finite {
             return Err(PipelineError::Stage {
                 stage: "input",
-                message: format!("no finite points (of {} given)", cloud.len()),
+                message: format!("no finite points (of {input_points} given)"),
             });
         }
         clock.lap("filter");
+        self.run_finite(input_points, dropped_non_finite, source, finite, clock)
+    }
 
+    fn run_finite(
+        &self,
+        input_points: usize,
+        dropped_non_finite: usize,
+        source: Source,
+        finite: FrameInput<'_>,
+        mut clock: Clock,
+    ) -> Result<Detection, PipelineError> {
+        let c = &self.config;
+        let cs = c.grid.voxel_size;
         let (frame, frame_diagnostics, terrain_cloud) = match c.method {
             Method::Thesis => self.thesis_frame(finite, &mut clock)?,
             Method::Gtd => self.gtd_frame(finite, source, &mut clock)?,
         };
         let downsampled_points = terrain_cloud.len();
 
-        let (surface_cloud, interp_spacing) = if c.preprocess.interpolate {
-            let max_gap = match c.method {
-                Method::Thesis => None,
-                Method::Gtd => c.preprocess.interp_max_gap.or_else(|| {
-                    gtd_interp::point_spacing(&terrain_cloud).map(|s| gtd_interp::GAP_SPACINGS * s)
-                }),
-            };
-            let options = gtd_interp::InterpOptions {
-                spacing: c.preprocess.interp_spacing,
-                max_edge: c.preprocess.interp_max_edge,
-                max_gap,
-                ..gtd_interp::InterpOptions::default()
-            };
-            let interp = gtd_interp::interpolate(&terrain_cloud, &options)
-                .map_err(stage_failed("interpolation"))?;
-            if interp.points.is_empty() {
-                return Err(PipelineError::Stage {
-                    stage: "interpolation",
-                    message: format!(
-                        "no point left: no triangle is shorter than preprocess.interp_max_edge = {} m; \
-                         raise it or leave it unset",
-                        c.preprocess.interp_max_edge.unwrap_or(f64::INFINITY)
-                    ),
+        // Method `gtd`: the ground surface and the grasp scorer's index need only the terrain
+        // cloud, so they are built on the other core while the (single-threaded) interpolation
+        // runs; their errors are reported where they were before (after the interpolation's,
+        // the voxel grid's and the matching's). The `interpolate` lap then spans both sides,
+        // `ground` is the ground flags alone and `grasp` the pivot scoring alone. Method
+        // `thesis` has nothing to run beside it. (A `rayon::join` called from outside the pool
+        // ran the interpolation on a worker, whose allocator arena kept ~23 MB more resident.)
+        let (interpolation, (ground_surface, scorer)) = match c.method {
+            Method::Thesis => (self.interpolate(&terrain_cloud), (None, None)),
+            Method::Gtd => {
+                // The interpolation on the calling thread (its large buffers in that thread's
+                // arena, as in method `thesis`), the rest spawned into the pool beside it.
+                let mut beside = (None, None);
+                let interpolation = rayon::in_place_scope(|scope| {
+                    scope.spawn(|_| {
+                        beside = (
+                            Some(self.ground_surface(&terrain_cloud)),
+                            self.grasp
+                                .map(|params| GraspScorer::new(&terrain_cloud, params)),
+                        );
+                    });
+                    self.interpolate(&terrain_cloud)
                 });
+                (interpolation, beside)
             }
-            (interp.points, Some(interp.spacing))
-        } else {
-            (terrain_cloud.clone(), None)
+        };
+        let (surface_cloud, interp_spacing) = match interpolation? {
+            Some((points, spacing)) => (points, Some(spacing)),
+            None => (terrain_cloud.clone(), None),
         };
         clock.lap("interpolate");
 
@@ -403,25 +464,16 @@ impl Pipeline {
             .map_err(stage_failed("matching"))?;
         clock.lap("matching");
 
-        let (ground, ground_surface): (Vec<bool>, _) = match c.method {
-            Method::Thesis => (
+        let (ground, ground_surface): (Vec<bool>, _) = match ground_surface {
+            None => (
                 scores
                     .iter()
                     .map(|s| grid.centre(s.index).z < c.matching.ground_threshold)
                     .collect(),
                 None,
             ),
-            Method::Gtd => {
-                let surface = gtd_ground::GroundSurface::estimate(
-                    &terrain_cloud,
-                    &gtd_ground::GroundParams {
-                        cell: c.ground_cell(),
-                        radius: c.ground.radius,
-                        window: c.ground.window,
-                        ..gtd_ground::GroundParams::default()
-                    },
-                )
-                .map_err(stage_failed("ground"))?;
+            Some(surface) => {
+                let surface = surface?;
                 let clearance = c.ground_clearance()?;
                 let flags = scores
                     .iter()
@@ -433,10 +485,9 @@ impl Pipeline {
         clock.lap("ground");
         // Method `gtd`: score the pivots against the measured surface (gtd-grasp), not the
         // voxel layers; interpolated surface is not measured and counts as unseen.
-        let grasp = match (c.method, self.grasp) {
-            (Method::Gtd, Some(params)) => {
-                let scorer =
-                    GraspScorer::new(&terrain_cloud, params).map_err(stage_failed("grasp"))?;
+        let grasp = match scorer {
+            Some(scorer) => {
+                let scorer = scorer.map_err(stage_failed("grasp"))?;
                 let pivots: Vec<DVec3> = scores.iter().map(|s| grid.centre(s.index)).collect();
                 // Ground pivots are not scored: G_P 0 (docs/METHOD.md, "Scoring and gripper fit").
                 let grasp = scorer.score_all_except(&pivots, &ground);
@@ -446,7 +497,7 @@ impl Pipeline {
                 clock.lap("grasp");
                 grasp
             }
-            _ => Vec::new(),
+            None => Vec::new(),
         };
 
         let interpolated = match (c.method, interp_spacing) {
@@ -458,7 +509,7 @@ impl Pipeline {
 
         let mut detection = Detection {
             method: c.method,
-            input_points: cloud.len(),
+            input_points,
             dropped_non_finite,
             downsampled_points,
             frame,
@@ -487,20 +538,69 @@ impl Pipeline {
         Ok(detection)
     }
 
+    /// The interpolation stage (when on): the interpolated surface and its grid spacing.
+    fn interpolate(
+        &self,
+        terrain_cloud: &[DVec3],
+    ) -> Result<Option<(Vec<DVec3>, f64)>, PipelineError> {
+        let c = &self.config;
+        if !c.preprocess.interpolate {
+            return Ok(None);
+        }
+        let max_gap = match c.method {
+            Method::Thesis => None,
+            Method::Gtd => c.preprocess.interp_max_gap.or_else(|| {
+                gtd_interp::point_spacing(terrain_cloud).map(|s| gtd_interp::GAP_SPACINGS * s)
+            }),
+        };
+        let options = gtd_interp::InterpOptions {
+            spacing: c.preprocess.interp_spacing,
+            max_edge: c.preprocess.interp_max_edge,
+            max_gap,
+            ..gtd_interp::InterpOptions::default()
+        };
+        let interp = gtd_interp::interpolate(terrain_cloud, &options)
+            .map_err(stage_failed("interpolation"))?;
+        if interp.points.is_empty() {
+            return Err(PipelineError::Stage {
+                stage: "interpolation",
+                message: format!(
+                    "no point left: no triangle is shorter than preprocess.interp_max_edge = {} m; \
+                     raise it or leave it unset",
+                    c.preprocess.interp_max_edge.unwrap_or(f64::INFINITY)
+                ),
+            });
+        }
+        Ok(Some((interp.points, interp.spacing)))
+    }
+
+    /// Method `gtd`'s local ground surface of the terrain cloud.
+    fn ground_surface(
+        &self,
+        terrain_cloud: &[DVec3],
+    ) -> Result<gtd_ground::GroundSurface, PipelineError> {
+        let c = &self.config;
+        gtd_ground::GroundSurface::estimate(
+            terrain_cloud,
+            &gtd_ground::GroundParams {
+                cell: c.ground_cell(),
+                radius: c.ground.radius,
+                window: c.ground.window,
+                ..gtd_ground::GroundParams::default()
+            },
+        )
+        .map_err(stage_failed("ground"))
+    }
+
     /// Method `thesis`: downsampling in the input frame, then the regression plane and the
     /// orientation rule of SPEC stage 3.
     fn thesis_frame(
         &self,
-        finite: Cow<[DVec3]>,
+        finite: FrameInput<'_>,
         clock: &mut Clock,
     ) -> Result<(TerrainFrame, FrameDiagnostics, Vec<DVec3>), PipelineError> {
         let c = &self.config;
-        let points = if c.preprocess.downsample {
-            gtd_merge::voxel_downsample(&finite, c.grid.voxel_size)
-                .map_err(stage_failed("downsample"))?
-        } else {
-            finite.into_owned()
-        };
+        let points = finite.downsampled(c.preprocess.downsample, c.grid.voxel_size)?;
         clock.lap("downsample");
         let policy = OrientationPolicy {
             mode: c.orientation.mode,
@@ -520,7 +620,7 @@ impl Pipeline {
     /// invariance, its frame is the robot's).
     pub(crate) fn gtd_frame(
         &self,
-        finite: Cow<[DVec3]>,
+        finite: FrameInput<'_>,
         source: Source,
         clock: &mut Clock,
     ) -> Result<(TerrainFrame, FrameDiagnostics, Vec<DVec3>), PipelineError> {
@@ -553,7 +653,7 @@ impl Pipeline {
         };
         let plane_error = stage_failed::<gtd_plane::PlaneError>("plane fit");
         let (frame, mut diagnostics, terrain) = if source == Source::Rig {
-            let points = downsample(&finite)?;
+            let points = finite.downsampled(c.preprocess.downsample, cs)?;
             clock.lap("downsample");
             let (frame, diagnostics) =
                 gtd_plane::terrain_frame_gtd(&points, &policy).map_err(&plane_error)?;
@@ -561,6 +661,7 @@ impl Pipeline {
             clock.lap("plane");
             (frame, diagnostics, terrain)
         } else {
+            let finite = finite.into_points();
             let (frame, diagnostics) =
                 gtd_plane::terrain_frame_gtd(&finite, &policy).map_err(&plane_error)?;
             let terrain = frame.to_terrain_all(&finite);
@@ -731,4 +832,61 @@ fn target_inputs(d: &Detection) -> (Vec<DVec3>, Vec<f64>, Vec<bool>) {
         .map(|(&g, &i)| g || i)
         .collect();
     (pivots, gp, excluded)
+}
+
+#[cfg(test)]
+mod depth_tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use crate::config::preset;
+
+    /// A detection as text without its timings; `Debug` prints every f64 exactly.
+    fn fingerprint(mut d: Detection) -> String {
+        d.timings.clear();
+        format!("{d:?}")
+    }
+
+    /// `run_depth` (fused merge and downsampling) gives exactly what merging the images into
+    /// one cloud and running the rig's stages on it gives, in both methods and with the
+    /// downsampling off.
+    #[test]
+    fn run_depth_equals_the_merged_cloud_path() {
+        let scene = gtd_scene::Scene::rocks(1);
+        let rig = gtd_merge::Rig::scar_e();
+        let pose = gtd_scene::robot_pose(0.0, 0.0, 0.35, 0.0, 0.0, 0.0);
+        let images = gtd_scene::render_depth(&scene, &rig, &pose).unwrap();
+        let cloud = gtd_merge::merge(&rig, &images).unwrap();
+        let mut configs = Vec::new();
+        for method in [Method::Gtd, Method::Thesis] {
+            let mut c = preset("scenario4-realtime").unwrap();
+            c.method = method;
+            configs.push(c);
+        }
+        // Without downsampling (coarse voxels keep it quick).
+        let mut c = preset("scenario4-realtime").unwrap();
+        c.preprocess.downsample = false;
+        c.preprocess.interpolate = false;
+        c.curvature.enabled = false;
+        c.grid.voxel_size = 0.03;
+        configs.push(c);
+        for config in configs {
+            let p = Pipeline::new(config).unwrap();
+            let fused = p.run_depth(&rig, &images).unwrap();
+            let stages: Vec<&str> = fused.timings.iter().map(|t| t.stage).collect();
+            assert_eq!(
+                stages.get(..3),
+                Some(&["merge", "filter", "downsample"][..])
+            );
+            let steps = p
+                .run_finite(
+                    cloud.len(),
+                    0,
+                    Source::Rig,
+                    FrameInput::Cloud(Cow::Borrowed(&cloud)),
+                    Clock::new(),
+                )
+                .unwrap();
+            assert_eq!(fingerprint(fused), fingerprint(steps));
+        }
+    }
 }

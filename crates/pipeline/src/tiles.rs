@@ -19,7 +19,7 @@ use gtd_plane::{FrameDiagnostics, TerrainFrame};
 use gtd_voxel::VoxelGrid;
 
 use crate::config::Method;
-use crate::run::{Clock, Detection, Source, StageTime, NOT_EVALUATED};
+use crate::run::{Clock, Detection, FrameInput, Source, StageTime, NOT_EVALUATED};
 use crate::{stage_failed, Pipeline, PipelineError};
 
 /// What every tile of one map shares: the terrain frame, the voxel lattice (anchor and the
@@ -365,8 +365,11 @@ impl Pipeline {
             });
         }
         let mut clock = Clock::new();
-        let (frame, diagnostics, _) =
-            self.gtd_frame(std::borrow::Cow::Owned(finite), Source::Cloud, &mut clock)?;
+        let (frame, diagnostics, _) = self.gtd_frame(
+            FrameInput::Cloud(std::borrow::Cow::Owned(finite)),
+            Source::Cloud,
+            &mut clock,
+        )?;
         let mut extent = ExtentAccumulator::default();
         extent.add(&frame, cloud);
         MapContext::new(frame, diagnostics, self.config.grid.voxel_size, &extent)
@@ -391,7 +394,7 @@ impl Pipeline {
         }
         let mut clock = Clock::new();
         let (frame, diagnostics, _) = self.gtd_frame(
-            std::borrow::Cow::Borrowed(sample),
+            FrameInput::Cloud(std::borrow::Cow::Borrowed(sample)),
             Source::Cloud,
             &mut clock,
         )?;
