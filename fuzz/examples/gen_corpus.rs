@@ -83,8 +83,8 @@ fn parse_las(b: &[u8]) -> std::result::Result<(), String> {
 }
 
 /// LAS and LAZ (point formats 0, 1, 3 and 6; LAS 1.2 and 1.4) from the `las` crate's writer,
-/// several LAZ chunks, and COPC files from the project's test writer (one and several
-/// hierarchy pages).
+/// LAZ of interleaved flight lines (GPS-time sequence switches), several LAZ chunks, and COPC
+/// files from the project's test writer (one and several hierarchy pages).
 fn las_files(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir)?;
     let points: Vec<[f64; 3]> = (0..300)
@@ -138,6 +138,42 @@ fn las_files(dir: &Path) -> Result<()> {
         let kind = if laz { "laz" } else { "las" };
         std::fs::write(
             dir.join(format!("format{format}-{}.{}.{kind}", version.0, version.1)),
+            bytes,
+        )?;
+    }
+    // GPS times of three interleaved flight lines (times far apart): most points switch to
+    // another of the coder's time sequences, the path of laz's bounded switch loop
+    // (vendor/laz/PATCH.md), in the v2 (format 1) and the layered (format 6) coder.
+    for (format, version) in [(1u8, (1u8, 2u8)), (6, (1, 4))] {
+        let mut builder = las::Builder::from(version);
+        builder.point_format = las::point::Format::new(format)?;
+        builder.point_format.is_compressed = true;
+        let t = las::Transform {
+            scale: 0.001,
+            offset: 0.0,
+        };
+        builder.transforms = las::Vector { x: t, y: t, z: t };
+        let mut writer =
+            las::Writer::new(std::io::Cursor::new(Vec::new()), builder.into_header()?)?;
+        for (i, p) in points.iter().enumerate() {
+            let line = [0, 1, 0, 2, 1][i % 5];
+            let k = (i / 5) as f64;
+            writer.write_point(las::Point {
+                x: p[0],
+                y: p[1],
+                z: p[2],
+                gps_time: Some([1000.0, 5.0e8, 3.7e5][line] + k * 1e-5),
+                return_number: 1,
+                number_of_returns: 1,
+                ..Default::default()
+            })?;
+        }
+        let bytes = writer.into_inner()?.into_inner();
+        std::fs::write(
+            dir.join(format!(
+                "format{format}-{}.{}-flight-lines.laz",
+                version.0, version.1
+            )),
             bytes,
         )?;
     }

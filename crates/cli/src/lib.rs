@@ -74,8 +74,21 @@ pub enum OnOff {
     Off,
 }
 
+/// A panic inside `las` / `laz` decoding or `mcap` parsing is caught (gtd-io, gtd-ros) and
+/// reported as an error naming the file; without this hook the default one would print a panic
+/// message before it.
+fn quiet_panics_of_handled_decoding() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if !(gtd_io::decoder_panic_is_handled() || gtd_ros::mcap_read::parser_panic_is_handled()) {
+            default(info);
+        }
+    }));
+}
+
 /// Parses the command line, runs the command, prints any error; the process exit code.
 pub fn main_entry() -> ExitCode {
+    quiet_panics_of_handled_decoding();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Detect(args) => detect::run(&args),

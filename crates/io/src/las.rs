@@ -38,15 +38,42 @@ pub(crate) fn las_err(e: impl std::fmt::Display) -> IoError {
     }
 }
 
+std::thread_local! {
+    // Whether this thread is inside `guarded` (see [`decoder_panic_is_handled`]).
+    static IN_GUARDED_DECODER: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 /// Runs a call into the `las` / `laz` decoders, turning a panic of theirs on malformed data
 /// into an error (the fuzzer found one: `laz` 0.13 indexes a variable-size chunk table past its
 /// end when the data holds more chunks than the table lists).
 pub(crate) fn guarded<T>(what: &str, f: impl FnOnce() -> Result<T, IoError>) -> Result<T, IoError> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|_| {
+    let outer = IN_GUARDED_DECODER.with(|flag| flag.replace(true));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    IN_GUARDED_DECODER.with(|flag| flag.set(outer));
+    result.unwrap_or_else(|_| {
         Err(las_err(format!(
             "{what}: malformed LAZ data (the decoder gave up on it)"
         )))
     })
+}
+
+/// Whether a panic on the current thread now would be caught by gtd-io and returned as an
+/// [`IoError`] naming the file: true while `las` / `laz` decode a file's points. A program's
+/// panic hook can stay quiet then, so that a malformed file gives one clear error and no
+/// panic message (the `gtd` binary does).
+///
+/// ```rust
+/// let default = std::panic::take_hook();
+/// std::panic::set_hook(Box::new(move |info| {
+///     if !gtd_io::decoder_panic_is_handled() {
+///         default(info);
+///     }
+/// }));
+/// assert!(!gtd_io::decoder_panic_is_handled());
+/// # let _ = std::panic::take_hook();
+/// ```
+pub fn decoder_panic_is_handled() -> bool {
+    IN_GUARDED_DECODER.with(std::cell::Cell::get)
 }
 
 /// Whether `bytes` start with the LAS file signature `LASF` (LAS and LAZ alike).
@@ -608,6 +635,26 @@ impl crate::PointSource for LasStream {
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
+
+    #[test]
+    fn guarded_turns_a_decoder_panic_into_an_error_and_flags_only_inside() {
+        assert!(!decoder_panic_is_handled());
+        let inside = guarded("points", || Ok(decoder_panic_is_handled()));
+        assert!(matches!(inside, Ok(true)));
+        assert!(!decoder_panic_is_handled());
+        let failed: Result<(), IoError> = guarded("points 0..10", || {
+            // Nested calls restore the outer state.
+            let nested = guarded("inner", || Ok(()));
+            assert!(nested.is_ok() && decoder_panic_is_handled());
+            panic!("index out of bounds")
+        });
+        let message = failed.err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(
+            message.contains("points 0..10") && message.contains("malformed LAZ"),
+            "{message}"
+        );
+        assert!(!decoder_panic_is_handled());
+    }
     use proptest::prelude::*;
 
     fn write(points: &[[i32; 3]], scale: f64, offset: f64, laz: bool) -> Vec<u8> {

@@ -61,8 +61,8 @@ pub use depth_png::{
 };
 pub use error::{IoError, WithPath};
 pub use las::{
-    read_las, read_las_file, read_las_file_with, read_las_with, LasStream, LAS_BATCH_BYTES,
-    LAS_BATCH_POINTS,
+    decoder_panic_is_handled, read_las, read_las_file, read_las_file_with, read_las_with,
+    LasStream, LAS_BATCH_BYTES, LAS_BATCH_POINTS,
 };
 pub use lzf::LzfError;
 pub use pcd::PcdStream;

@@ -14,12 +14,26 @@ fn mcap_err(path: &Path, context: Option<String>, e: impl std::fmt::Display) -> 
     }
 }
 
+std::thread_local! {
+    // Whether this thread is inside `guarded` (see [`parser_panic_is_handled`]).
+    static IN_GUARDED_PARSER: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 /// Runs a call into the `mcap` crate, turning a panic of that parser on malformed input into
 /// an error (the fuzzer found one: an integer overflow on a chunk record length in
 /// `mcap` 0.26's linear reader).
 fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
-        .map_err(|_| "malformed MCAP (the MCAP parser gave up on it)".to_string())
+    let outer = IN_GUARDED_PARSER.with(|flag| flag.replace(true));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    IN_GUARDED_PARSER.with(|flag| flag.set(outer));
+    result.map_err(|_| "malformed MCAP (the MCAP parser gave up on it)".to_string())
+}
+
+/// Whether a panic on the current thread now would be caught here and returned as an error
+/// naming the bag: true while `mcap` parses a file. A program's panic hook can stay quiet then
+/// (the `gtd` binary does), so a malformed bag gives one clear error and no panic message.
+pub fn parser_panic_is_handled() -> bool {
+    IN_GUARDED_PARSER.with(std::cell::Cell::get)
 }
 
 fn read(path: &Path) -> Result<Vec<u8>, RosError> {
@@ -177,4 +191,18 @@ pub(crate) fn messages<E: From<RosError>>(
 ) -> Result<Flow, E> {
     let bytes = read(path)?;
     messages_of(path, &bytes, topic, range, index, visit)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn guarded_catches_a_parser_panic_and_flags_only_inside() {
+        assert!(!parser_panic_is_handled());
+        assert!(matches!(guarded(parser_panic_is_handled), Ok(true)));
+        let failed = guarded(|| -> u8 { panic!("slice index out of range") });
+        assert!(failed.is_err_and(|e| e.contains("malformed MCAP")));
+        assert!(!parser_panic_is_handled());
+    }
 }
