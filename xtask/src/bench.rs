@@ -394,8 +394,25 @@ fn ros_bag_throughput() -> Result<Value, String> {
     )
 }
 
+/// `cargo xtask bench --help`.
+const USAGE: &str = "\
+usage: cargo xtask bench [--quick] [--json FILE]
+       cargo xtask bench --case NAME [RUNS]   one case, RUNS timed runs (default 10)
+       cargo xtask bench --scaling [RUNS]     end-to-end time against solid voxels
+       cargo xtask bench --ros-bag            MCAP messages per second
+Each case runs in its own process (release build, rayon's default threads); times exclude file
+I/O and rendering. --quick: 3 runs per case instead of 10. --json FILE: also write the results.
+Cases:";
+
 /// `cargo xtask bench`.
 pub fn run(args: &[String]) -> Result<(), String> {
+    if args.iter().any(|a| a == "--help" || a == "-h") {
+        println!("{USAGE}");
+        for (name, what) in CASES {
+            println!("  {name:<24} {what}");
+        }
+        return Ok(());
+    }
     if args.first().map(String::as_str) == Some("--ros-bag") {
         println!("{}", ros_bag_throughput()?);
         return Ok(());
@@ -409,6 +426,17 @@ pub fn run(args: &[String]) -> Result<(), String> {
         let runs = args.get(1).and_then(|r| r.parse().ok()).unwrap_or(5);
         println!("{}", scaling(runs)?);
         return Ok(());
+    }
+    // Refuse what is not understood rather than start a long run with it ignored.
+    let mut rest = args.iter();
+    while let Some(a) = rest.next() {
+        match a.as_str() {
+            "--quick" => {}
+            "--json" => {
+                rest.next().ok_or("bench: --json needs a FILE")?;
+            }
+            other => return Err(format!("bench: unknown argument `{other}` (see --help)")),
+        }
     }
     let quick = args.iter().any(|a| a == "--quick");
     let json_out = args
