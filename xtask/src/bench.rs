@@ -428,22 +428,15 @@ pub fn run(args: &[String]) -> Result<(), String> {
         return Ok(());
     }
     // Refuse what is not understood rather than start a long run with it ignored.
+    let (mut quick, mut json_out) = (false, None);
     let mut rest = args.iter();
     while let Some(a) = rest.next() {
         match a.as_str() {
-            "--quick" => {}
-            "--json" => {
-                rest.next().ok_or("bench: --json needs a FILE")?;
-            }
+            "--quick" => quick = true,
+            "--json" => json_out = Some(rest.next().ok_or("bench: --json needs a FILE")?.clone()),
             other => return Err(format!("bench: unknown argument `{other}` (see --help)")),
         }
     }
-    let quick = args.iter().any(|a| a == "--quick");
-    let json_out = args
-        .iter()
-        .position(|a| a == "--json")
-        .and_then(|i| args.get(i + 1))
-        .cloned();
     let runs = if quick { 3 } else { 10 };
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let mut results = Vec::new();

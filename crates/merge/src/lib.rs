@@ -835,6 +835,8 @@ struct Entry {
 trait LeafItem: Copy + Default + Send + Sync {
     /// The leaf's offset inside its bucket.
     fn offset(&self) -> u64;
+    /// The item with its offset set (the scatter cuts the whole key to it).
+    fn with_offset(self, offset: u64) -> Self;
     /// The centroid of a leaf from all its items (non-empty).
     fn centroid(leaf: &[Self], grid: &LeafGrid) -> DVec3;
 }
@@ -842,6 +844,9 @@ trait LeafItem: Copy + Default + Send + Sync {
 impl LeafItem for Entry {
     fn offset(&self) -> u64 {
         self.offset
+    }
+    fn with_offset(self, offset: u64) -> Self {
+        Self { offset, ..self }
     }
     fn centroid(leaf: &[Self], grid: &LeafGrid) -> DVec3 {
         leaf_centroid(leaf.iter().map(|e| e.point), leaf.len(), grid)
@@ -861,12 +866,12 @@ struct RunEntry {
     identical: bool,
 }
 
-/// Most points a run holds: its sums fit a `u64` (every unit offset is below 2^52).
-const MAX_RUN_LEN: u32 = 1 << (u64::BITS - FRACTION_BITS as u32);
-
 impl LeafItem for RunEntry {
     fn offset(&self) -> u64 {
         self.offset
+    }
+    fn with_offset(self, offset: u64) -> Self {
+        Self { offset, ..self }
     }
     fn centroid(leaf: &[Self], grid: &LeafGrid) -> DVec3 {
         runs_centroid(leaf, grid)
@@ -935,14 +940,32 @@ impl BucketPlan {
         }
     }
 
-    /// Step 1 for one chunk (in cache): keys, a bucket histogram, and a counting-sort scatter
-    /// of the points with their offsets into bucket order. `keys` is scratch.
+    /// Step 1 for one chunk (in cache): keys, then [`BucketPlan::scatter`] of the points with
+    /// their offsets. `keys` is scratch.
     fn sort_chunk(&self, chunk: &[DVec3], keys: &mut Vec<u64>, grid: &LeafGrid) -> SortedChunk {
-        let shift = self.shift;
         keys.clear();
         keys.extend(chunk.iter().map(|p| grid.key(grid.cell(grid.scaled(*p)))));
+        self.scatter(
+            keys.iter().copied(),
+            keys.iter()
+                .zip(chunk)
+                .map(|(&key, &point)| (key, Entry { offset: key, point })),
+            chunk.len(),
+        )
+    }
+
+    /// A bucket histogram of `keys` (the leaf keys of the `len` items, in item order), then a
+    /// counting-sort scatter of the items into bucket order, each with its key cut to the
+    /// offset inside its bucket.
+    fn scatter<E: LeafItem>(
+        &self,
+        keys: impl Iterator<Item = u64>,
+        items: impl Iterator<Item = (u64, E)>,
+        len: usize,
+    ) -> SortedChunk<E> {
+        let shift = self.shift;
         let mut starts = vec![0usize; self.bucket_count + 1];
-        for key in keys.iter() {
+        for key in keys {
             if let Some(count) = starts.get_mut((key >> shift) as usize + 1) {
                 *count += 1;
             }
@@ -955,14 +978,11 @@ impl BucketPlan {
         }
         // `next[b]`: where the next entry of bucket `b` goes.
         let mut next = starts.clone();
-        let mut entries = vec![Entry::default(); chunk.len()];
-        for (&point, &key) in chunk.iter().zip(keys.iter()) {
+        let mut entries = vec![E::default(); len];
+        for (key, item) in items {
             if let Some(slot) = next.get_mut((key >> shift) as usize) {
                 if let Some(entry) = entries.get_mut(*slot) {
-                    *entry = Entry {
-                        offset: key & self.offset_mask,
-                        point,
-                    };
+                    *entry = item.with_offset(key & self.offset_mask);
                 }
                 *slot += 1;
             }
@@ -1058,8 +1078,8 @@ impl<E: LeafItem> BucketWork<E> {
     }
 }
 
-/// Largest leaf population whose integer sums fit a `u64`: every unit offset is below
-/// `2^FRACTION_BITS`.
+/// Largest leaf population whose integer sums fit a `u64` (every unit offset is below
+/// `2^FRACTION_BITS`), and so the most points a [`RunEntry`] holds.
 const MAX_U64_SUM_COUNT: usize = 1 << (u64::BITS - FRACTION_BITS as u32);
 
 /// Centroid of the `count` points of `points` (non-empty, all in one leaf; iterated twice).
@@ -1083,19 +1103,23 @@ fn leaf_centroid(
     }
     let corner = cell_corner(grid.cell(grid.scaled(head)));
     let units = points.map(|point| units_in_leaf(grid.scaled(point), corner));
-    // Integer sums are exact whatever their width: u64 when they cannot overflow (the common
-    // case, and a cheaper add), u128 otherwise.
-    let sums: [u128; 3] = if count <= MAX_U64_SUM_COUNT {
-        let sums = units.fold([0u64; 3], |[x, y, z], [ux, uy, uz]| {
+    centroid_from_sums(exact_sums(units, count), count, corner, grid)
+}
+
+/// The per-axis sums of `parts` — unit offsets of points, or sums of such offsets — of `count`
+/// points in all. Integer sums are exact whatever their width: u64 when they cannot overflow
+/// (the common case, and a cheaper add), u128 otherwise.
+fn exact_sums(parts: impl Iterator<Item = [u64; 3]>, count: usize) -> [u128; 3] {
+    if count <= MAX_U64_SUM_COUNT {
+        let sums = parts.fold([0u64; 3], |[x, y, z], [ux, uy, uz]| {
             [x + ux, y + uy, z + uz]
         });
         sums.map(u128::from)
     } else {
-        units.fold([0u128; 3], |[x, y, z], [ux, uy, uz]| {
+        parts.fold([0u128; 3], |[x, y, z], [ux, uy, uz]| {
             [x + u128::from(ux), y + u128::from(uy), z + u128::from(uz)]
         })
-    };
-    centroid_from_sums(sums, count, corner, grid)
+    }
 }
 
 /// A leaf's corner, in leaves, from its per-axis index.
@@ -1147,35 +1171,21 @@ fn runs_centroid(runs: &[RunEntry], grid: &LeafGrid) -> DVec3 {
         return first.head;
     }
     let count: usize = runs.iter().map(|r| r.count as usize).sum();
-    let sums: [u128; 3] = if count <= MAX_U64_SUM_COUNT {
-        let sums = runs.iter().fold([0u64; 3], |[x, y, z], r| {
-            [x + r.sums[0], y + r.sums[1], z + r.sums[2]]
-        });
-        sums.map(u128::from)
-    } else {
-        runs.iter().fold([0u128; 3], |[x, y, z], r| {
-            [
-                x + u128::from(r.sums[0]),
-                y + u128::from(r.sums[1]),
-                z + u128::from(r.sums[2]),
-            ]
-        })
-    };
+    let sums = exact_sums(runs.iter().map(|r| r.sums), count);
     let corner = cell_corner(grid.cell(grid.scaled(first.head)));
     centroid_from_sums(sums, count, corner, grid)
 }
 
 impl BucketPlan {
     /// Step 1 for one band of a rig (in cache), with runs: consecutive points of one leaf
-    /// (neighbouring pixels mostly are) become one [`RunEntry`], then a bucket histogram and a
-    /// counting-sort scatter of the runs. `runs` is scratch.
+    /// (neighbouring pixels mostly are) become one [`RunEntry`], then [`BucketPlan::scatter`]
+    /// of the runs. `runs` is scratch.
     fn sort_runs(
         &self,
         chunk: &[DVec3],
         runs: &mut Vec<RunEntry>,
         grid: &LeafGrid,
     ) -> SortedChunk<RunEntry> {
-        let shift = self.shift;
         runs.clear();
         let mut current: Option<RunEntry> = None;
         for &point in chunk {
@@ -1184,7 +1194,7 @@ impl BucketPlan {
             let key = grid.key(cell);
             let units = units_in_leaf(scaled, cell_corner(cell));
             if let Some(run) = current.as_mut() {
-                if run.offset == key && run.count < MAX_RUN_LEN {
+                if run.offset == key && (run.count as usize) < MAX_U64_SUM_COUNT {
                     run.sums = [
                         run.sums[0] + units[0],
                         run.sums[1] + units[1],
@@ -1207,32 +1217,11 @@ impl BucketPlan {
             });
         }
         runs.extend(current);
-        let mut starts = vec![0usize; self.bucket_count + 1];
-        for run in runs.iter() {
-            if let Some(count) = starts.get_mut((run.offset >> shift) as usize + 1) {
-                *count += 1;
-            }
-        }
-        for b in 1..starts.len() {
-            let previous = starts.get(b - 1).copied().unwrap_or(0);
-            if let Some(start) = starts.get_mut(b) {
-                *start += previous;
-            }
-        }
-        let mut next = starts.clone();
-        let mut entries = vec![RunEntry::default(); runs.len()];
-        for run in runs.iter() {
-            if let Some(slot) = next.get_mut((run.offset >> shift) as usize) {
-                if let Some(entry) = entries.get_mut(*slot) {
-                    *entry = RunEntry {
-                        offset: run.offset & self.offset_mask,
-                        ..*run
-                    };
-                }
-                *slot += 1;
-            }
-        }
-        SortedChunk { entries, starts }
+        self.scatter(
+            runs.iter().map(|run| run.offset),
+            runs.iter().map(|run| (run.offset, *run)),
+            runs.len(),
+        )
     }
 }
 

@@ -199,14 +199,6 @@ pub(crate) fn interpolated_only(
         .collect())
 }
 
-/// What a run starts from.
-enum Input<'a> {
-    /// A cloud in the input frame (finite or not).
-    Cloud(&'a [DVec3]),
-    /// A rig's depth images, scanned (the merged cloud is held in bands, not concatenated).
-    Rig(gtd_merge::ScannedRig),
-}
-
 /// The finite points the frame stages start from.
 pub(crate) enum FrameInput<'a> {
     /// The points themselves.
@@ -357,7 +349,15 @@ impl Pipeline {
         let mut clock = Clock::new();
         let scan = gtd_merge::ScannedRig::scan(rig, images).map_err(stage_failed("merge"))?;
         clock.lap("merge");
-        self.run_input(Input::Rig(scan), clock)
+        // The scan counted the non-finite points and kept only the finite ones.
+        let (merged, non_finite) = (scan.merged(), scan.non_finite());
+        self.run_finite(
+            merged,
+            non_finite,
+            Source::Rig,
+            FrameInput::Rig(scan),
+            clock,
+        )
     }
 
     /// Runs every stage on a cloud in the input frame.
@@ -366,47 +366,27 @@ impl Pipeline {
     /// [`PipelineError::Stage`] naming the stage that refused the input (too few points, grid
     /// over budget, …).
     pub fn run(&self, cloud: &[DVec3]) -> Result<Detection, PipelineError> {
-        self.run_input(Input::Cloud(cloud), Clock::new())
-    }
-
-    fn run_input(&self, input: Input<'_>, mut clock: Clock) -> Result<Detection, PipelineError> {
-        let (input_points, dropped_non_finite, source, finite) = match input {
-            Input::Cloud(cloud) => {
-                // Copy the input only when there is something to drop (a sensor frame is 1.4 M
-                // points).
-                let finite: Cow<[DVec3]> = if cloud.iter().all(|p| p.is_finite()) {
-                    Cow::Borrowed(cloud)
-                } else {
-                    let mut owned = cloud.to_vec();
-                    gtd_merge::retain_finite(&mut owned);
-                    Cow::Owned(owned)
-                };
-                let dropped = cloud.len() - finite.len();
-                (
-                    cloud.len(),
-                    dropped,
-                    Source::Cloud,
-                    FrameInput::Cloud(finite),
-                )
-            }
-            // The scan counted the non-finite points and kept only the finite ones.
-            Input::Rig(scan) => (
-                scan.merged(),
-                scan.non_finite(),
-                Source::Rig,
-                FrameInput::Rig(scan),
-            ),
+        let clock = Clock::new();
+        // Copy the input only when there is something to drop (a sensor frame is 1.4 M points).
+        let finite: Cow<[DVec3]> = if cloud.iter().all(|p| p.is_finite()) {
+            Cow::Borrowed(cloud)
+        } else {
+            let mut owned = cloud.to_vec();
+            gtd_merge::retain_finite(&mut owned);
+            Cow::Owned(owned)
         };
-        if input_points == dropped_non_finite {
-            return Err(PipelineError::Stage {
-                stage: "input",
-                message: format!("no finite points (of {input_points} given)"),
-            });
-        }
-        clock.lap("filter");
-        self.run_finite(input_points, dropped_non_finite, source, finite, clock)
+        let dropped = cloud.len() - finite.len();
+        self.run_finite(
+            cloud.len(),
+            dropped,
+            Source::Cloud,
+            FrameInput::Cloud(finite),
+            clock,
+        )
     }
 
+    /// Every stage from the finite points on: `input_points` were given, `dropped_non_finite`
+    /// of them were not finite and are not in `finite`. `clock` started with the run.
     fn run_finite(
         &self,
         input_points: usize,
@@ -415,6 +395,13 @@ impl Pipeline {
         finite: FrameInput<'_>,
         mut clock: Clock,
     ) -> Result<Detection, PipelineError> {
+        if input_points == dropped_non_finite {
+            return Err(PipelineError::Stage {
+                stage: "input",
+                message: format!("no finite points (of {input_points} given)"),
+            });
+        }
+        clock.lap("filter");
         let c = &self.config;
         let cs = c.grid.voxel_size;
         let (frame, frame_diagnostics, terrain_cloud) = match c.method {
@@ -644,13 +631,6 @@ impl Pipeline {
             viewpoint: DVec3::from_array(c.orientation.viewpoint),
             up: DVec3::from_array(c.orientation.up),
         };
-        let downsample = |points: &[DVec3]| {
-            if c.preprocess.downsample {
-                gtd_merge::voxel_downsample(points, cs).map_err(stage_failed("downsample"))
-            } else {
-                Ok(points.to_vec())
-            }
-        };
         let plane_error = stage_failed::<gtd_plane::PlaneError>("plane fit");
         let (frame, mut diagnostics, terrain) = if source == Source::Rig {
             let points = finite.downsampled(c.preprocess.downsample, cs)?;
@@ -667,7 +647,8 @@ impl Pipeline {
             let terrain = frame.to_terrain_all(&finite);
             drop(finite);
             clock.lap("plane");
-            let terrain = downsample(&terrain)?;
+            let terrain =
+                FrameInput::Cloud(Cow::Owned(terrain)).downsampled(c.preprocess.downsample, cs)?;
             clock.lap("downsample");
             (frame, diagnostics, terrain)
         };
