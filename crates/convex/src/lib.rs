@@ -55,7 +55,9 @@ mod targets;
 pub use curvature::{
     compute_curvature, compute_curvature_at, CurvatureParams, PointCurvature, SurfaceClass,
 };
-pub use targets::{cluster_targets, combined_points, peak_positions, points_near, Target};
+pub use targets::{
+    cluster_targets, combined_points, peak_positions, points_near, split_at_peaks, Target,
+};
 
 use glam::DVec3;
 use kiddo::ImmutableKdTree;

@@ -305,6 +305,129 @@ pub fn cluster_targets(
     Ok(targets)
 }
 
+/// Splits targets that hold several separate peaks (method `gtd`, docs/METHOD.md "Targets"):
+/// each target is re-clustered at `sub_tolerance`; a part is a *peak* when no member of the
+/// target outside it lies within `peak_radius` (horizontally, in x-y) of its highest member and
+/// higher (z) — the top of its own hold, not a rim or flank below the same hold's top. Every
+/// other part joins the peak whose highest member is nearest its own. One peak (the usual case,
+/// and always the target's highest part is one) keeps the target as it was. Heights are z of
+/// `positions` (the terrain frame's up). The result is sorted as [`cluster_targets`] sorts.
+///
+/// Two holds a few centimetres apart whose graspable flanks touch (HubRobo's bouldering holds,
+/// 6–8 cm apart, palm 32 mm) become two targets; a rock with a graspable foot stays one.
+///
+/// ```rust
+/// use glam::DVec3;
+/// use gtd_convex::{cluster_targets, split_at_peaks};
+/// // Two bumps 6 cm apart whose candidates come within 2.4 cm of each other.
+/// let mut positions = Vec::new();
+/// for centre in [0.0, 0.06] {
+///     for i in -18..=18 {
+///         let x = centre + i as f64 * 0.001;
+///         positions.push(DVec3::new(x, 0.0, 0.02 - (x - centre).abs()));
+///     }
+/// }
+/// let scores = vec![1.0; positions.len()];
+/// let all: Vec<usize> = (0..positions.len()).collect();
+/// let one = cluster_targets(&positions, &scores, &all, 0.032)?;
+/// assert_eq!(one.len(), 1);
+/// let two = split_at_peaks(one, &positions, &scores, 0.016, 0.032)?;
+/// assert_eq!(two.len(), 2);
+/// # Ok::<(), gtd_convex::ConvexError>(())
+/// ```
+///
+/// # Errors
+/// As [`cluster_targets`] (a member index out of range, a non-finite position or score, an
+/// invalid tolerance); `peak_radius` must be finite and ≥ 0.
+pub fn split_at_peaks(
+    targets: Vec<Target>,
+    positions: &[DVec3],
+    scores: &[f64],
+    sub_tolerance: f64,
+    peak_radius: f64,
+) -> Result<Vec<Target>, ConvexError> {
+    check_distance("peak_radius", peak_radius)?;
+    let mut out = Vec::with_capacity(targets.len());
+    for target in targets {
+        let parts = cluster_targets(positions, scores, &target.member_indices, sub_tolerance)?;
+        if parts.len() <= 1 {
+            out.push(target);
+            continue;
+        }
+        // cluster_targets checked every index: `at` cannot fail below.
+        let at = |i: usize| positions.get(i).copied().unwrap_or(DVec3::ZERO);
+        // Highest member of each part (ties: the lowest index).
+        let tops: Vec<usize> = parts
+            .iter()
+            .map(|part| {
+                part.member_indices
+                    .iter()
+                    .copied()
+                    .fold(None, |best: Option<usize>, i| match best {
+                        Some(b) if at(b).z >= at(i).z => Some(b),
+                        _ => Some(i),
+                    })
+                    .unwrap_or(part.best_index)
+            })
+            .collect();
+        let r2 = peak_radius * peak_radius;
+        let is_peak: Vec<bool> = parts
+            .iter()
+            .zip(&tops)
+            .map(|(part, &top)| {
+                let t = at(top);
+                !target.member_indices.iter().any(|&i| {
+                    let q = at(i);
+                    q.z > t.z
+                        && (q - t).truncate().length_squared() <= r2
+                        && part.member_indices.binary_search(&i).is_err()
+                })
+            })
+            .collect();
+        let peaks: Vec<usize> = (0..parts.len()).filter(|&k| is_peak[k]).collect();
+        if peaks.len() <= 1 {
+            out.push(target);
+            continue;
+        }
+        let mut groups: Vec<Vec<usize>> = vec![Vec::new(); parts.len()];
+        for (k, part) in parts.iter().enumerate() {
+            let home = if is_peak[k] {
+                k
+            } else {
+                let t = at(tops[k]);
+                peaks
+                    .iter()
+                    .copied()
+                    .min_by(|&a, &b| {
+                        (at(tops[a]) - t)
+                            .length_squared()
+                            .total_cmp(&(at(tops[b]) - t).length_squared())
+                            .then(a.cmp(&b))
+                    })
+                    .unwrap_or(k)
+            };
+            if let Some(group) = groups.get_mut(home) {
+                group.extend_from_slice(&part.member_indices);
+            }
+        }
+        for mut group in groups.into_iter().filter(|g| !g.is_empty()) {
+            group.sort_unstable();
+            let local: Vec<usize> = (0..group.len()).collect();
+            let group_positions: Vec<DVec3> = group.iter().map(|&i| at(i)).collect();
+            if let Some(t) = make_target(&local, &group, &group_positions, scores) {
+                out.push(t);
+            }
+        }
+    }
+    out.sort_by(|a, b| {
+        b.score
+            .total_cmp(&a.score)
+            .then(b.members.cmp(&a.members))
+            .then(a.best_index.cmp(&b.best_index))
+    });
+    Ok(out)
+}
+
 /// Cells per axis beyond which the grid keys could lose integer exactness (or the tolerance is
 /// negligible against the extent): the k-d tree path is used instead.
 const MAX_GRID_SPAN: f64 = 1e12;

@@ -11,16 +11,18 @@
 //!
 //! # The model (docs/METHOD.md, "Method `gtd`", "Scoring and gripper fit", has the derivation)
 //! For a pivot p:
-//! 1. **Local frame.** PCA of the points within the finger reach L_GM/2 = Ø_FJ/2 + L_F + L_S
-//!    gives the gripper-scale normal n (oriented to the sky, `up`), the approach axis. The axis passes through p's
-//!    projection onto that plane; tangents t1 (the x axis projected), t2 = n × t1.
-//! 2. **Height profile.** Every point within R_os of the axis gets a height h along n and a
+//! 1. **Local frame, two approach axes.** PCA of the points within the finger reach
+//!    L_GM/2 = Ø_FJ/2 + L_F + L_S gives the gripper-scale normal n (oriented to the sky, `up`).
+//!    The pivot is scored along two approach axes: n, and the terrain's `up` (the floor or wall
+//!    a feature stands on). Each axis passes through p's projection onto the plane of the
+//!    neighbourhood's centroid; tangents t1 (the neighbourhood's major axis projected), t2.
+//! 2. **Height profile.** Every point within R_os of the axis gets a height h along it and a
 //!    polar position (r, φ); per sector (12, about 30° each) and ring (R_os / 32) the highest h is kept
 //!    (the upper envelope, what a spine touches first). The palm height h0 is the highest point
 //!    within Ø_P/4 of the axis; depths δ = h0 − h.
 //! 3. **Terms**, each a smoothstep of a margin:
 //!    * *free*: nothing within R_os rises above the palm by more than D_os (the open spines'
-//!      depth) — 1 − smoothstep(D_os, 2·D_os, clearance);
+//!      depth), nothing within the palm's radius by more than D_os/2 (the palm's seat);
 //!    * *wrap* (per sector): the surface drops by the spine length L_S within R_os —
 //!      smoothstep(L_S/2, L_S, drop). For a sphere of radius R this is
 //!      R ≤ R_max = (R_os² + L_S²)/(2·L_S) (SCAR-E 0.246 m): broad mounds and planes fail;
@@ -28,17 +30,22 @@
 //!      (R_B, H_c) inwards, the first ring where the surface is at or above the path is the
 //!      contact; there the surface (a least-squares line over ±Ø_P/4 of the profile) must
 //!      slope by at least 15° (ramp 10°–20°), or the spine
-//!      slides (the floor beside a pebble, a plane). No contact at all: the fingers close in the
-//!      air. A dome on flat ground is met before the ground for
+//!      slides (the floor beside a pebble, a plane). No contact at all, or one inside a wide
+//!      gap of the profile (a shadow): the fingers close in the air. A dome on flat ground is
+//!      met before the ground for
 //!      R ≥ R_min = (R_os + k·D_os)/(1 + k), k = (R_os − R_B)/(H_c − D_os) (SCAR-E 0.071 m).
-//! 4. **G_P** = free · min over sectors (wrap · contact) ∈ [0, 1]: the gripper must close all
-//!    around. A sector with fewer than half its rings measured is *unseen* (the far side of a
+//! 4. **Closure.** Along n the gripper must close all around: G = free · min over the seen
+//!    sectors of wrap · contact. Along `up` the spines must hold from two opposite sides:
+//!    G = free · max over pairs of opposite sectors of (min over the pair's seen sides) — a bar
+//!    pinched across, a hold seen from one side pinched between its flanks. G_P is the better of
+//!    the two (the straight approach wins by more than [`AXIS_MARGIN`]). A sector with fewer
+//!    than half its rings measured is *unseen* (the far side of a
 //!    rock seen by one sensor, the edge of the data) and does not constrain the score; with fewer
 //!    than `min_seen_sectors` (default half of them) seen, G_P = 0.
 //!
 //! A plane scores 0 at any tilt and any sub-voxel position (no drop); nothing depends on voxel
-//! layers. The [`GraspPose`] is the local frame: approach = n (out of the surface into free
-//! space), x = t1, y = n × t1 (right-handed), at the palm contact point; [`GraspFit`] carries the
+//! layers. The [`GraspPose`] is the chosen axis's frame: approach = the axis (out of the surface
+//! into free space), x = t1, y = approach × t1 (right-handed), at the palm contact point; [`GraspFit`] carries the
 //! figures.
 //!
 //! ```rust
@@ -81,7 +88,9 @@ pub use params::{
     GraspParams, CONTACT_SLOPE_RAMP_DEG, DEFAULT_MIN_SEEN_SECTORS, DEFAULT_SECTORS, MAX_RINGS,
     MIN_CONTACT_SLOPE_DEG, RINGS_PER_OPEN_RADIUS,
 };
-pub use score::{smoothstep, GraspFit, GraspPose, GraspScore, GraspScorer, MIN_NORMAL_POINTS};
+pub use score::{
+    smoothstep, GraspFit, GraspPose, GraspScore, GraspScorer, AXIS_MARGIN, MIN_NORMAL_POINTS,
+};
 
 use glam::DVec3;
 

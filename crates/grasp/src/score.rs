@@ -6,6 +6,10 @@ use rayon::prelude::*;
 use crate::grid::NeighbourGrid;
 use crate::{GraspError, GraspParams};
 
+/// How much better the straight approach (along the terrain's up) must score than the approach
+/// along the surface normal to be chosen (docs/METHOD.md, "Approach axes").
+pub const AXIS_MARGIN: f64 = 0.1;
+
 /// Fewest points within the normal radius for a local normal.
 pub const MIN_NORMAL_POINTS: usize = 5;
 
@@ -54,15 +58,17 @@ impl GraspPose {
 pub struct GraspFit {
     /// Free-volume term in [0, 1]: 1 when nothing rises above the palm within R_os.
     pub free: f64,
-    /// Wrap term in [0, 1], the smallest over the sectors.
+    /// Wrap term in [0, 1], the smallest over the sectors the closure judged by (every seen
+    /// sector along the surface normal; the best opposite pair's along the terrain's up).
     pub wrap: f64,
-    /// Contact term in [0, 1], the smallest over the sectors.
+    /// Contact term in [0, 1], the smallest over the same sectors.
     pub contact: f64,
     /// Height of the highest measured surface above the palm within R_os (≤ 0: free).
     pub clearance: f64,
-    /// Over the sectors, the smallest of each sector's deepest drop below the palm within R_os.
+    /// Over the same sectors, the smallest of each sector's deepest drop below the palm within
+    /// R_os.
     pub min_drop: f64,
-    /// Over the sectors, the smallest contact slope of the closing spine path (degrees;
+    /// Over the same sectors, the smallest contact slope of the closing spine path (degrees;
     /// 0 where a sector's spines meet nothing).
     pub min_contact_slope_deg: f64,
     /// Mean depth below the palm at which the closing spines meet the surface.
@@ -93,7 +99,7 @@ impl GraspFit {
 /// The score of one pivot.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GraspScore {
-    /// G_P in [0, 1]: free · min over sectors of (wrap · contact).
+    /// G_P in [0, 1]: free · closure of the better approach axis (crate docs).
     pub graspability: f64,
     /// The grasp pose; `None` when the pivot has too few points for a normal.
     pub pose: Option<GraspPose>,
@@ -190,12 +196,7 @@ impl GraspScorer {
 
     fn score_with(&self, pivot: DVec3, scratch: &mut Scratch, shortcuts: bool) -> GraspScore {
         let p = &self.params;
-        let Scratch {
-            near,
-            ball,
-            top,
-            depth,
-        } = scratch;
+        let near = &mut scratch.near;
         near.clear();
         if !pivot.is_finite() {
             return GraspScore::NONE;
@@ -241,11 +242,85 @@ impl GraspScorer {
             normal = -normal;
         }
         let centroid = pivot + mean;
-        let origin = pivot - (pivot - centroid).dot(normal) * normal;
-        let reference = if (DVec3::X - DVec3::X.dot(normal) * normal).length() > 0.1 {
-            DVec3::X
+        let major = decomposition.vectors[2];
+        let plane_rms = eig[0].max(0.0).sqrt();
+        let near = std::mem::take(&mut scratch.near);
+        // 2. Two approach axes (docs/METHOD.md, "Approach axes"): the gripper-scale surface
+        //    normal, and the terrain's up (the wall or floor the feature stands on). The first
+        //    follows a feature's own surface; on a small hold seen from one side the visible
+        //    face tilts it toward the sensor, and the gripper approaches along the wall's normal
+        //    instead. G_P is the better of the two; the straight approach wins only by more than
+        //    AXIS_MARGIN, so that near-ties (both often saturate at 1) keep the pose continuous
+        //    under rigid motions of the cloud.
+        let along_normal = self.score_axis(
+            pivot,
+            centroid,
+            normal,
+            plane_rms,
+            &near,
+            Some(major),
+            Closure::AllAround,
+            scratch,
+            shortcuts,
+        );
+        let best = if along_normal.graspability < 1.0 && normal.dot(self.up) < 1.0 - 1e-12 {
+            let along_up = self.score_axis(
+                pivot,
+                centroid,
+                self.up,
+                plane_rms,
+                &near,
+                Some(major),
+                Closure::OpposingPair,
+                scratch,
+                shortcuts,
+            );
+            if along_up.graspability > along_normal.graspability + AXIS_MARGIN {
+                along_up
+            } else {
+                along_normal
+            }
         } else {
-            DVec3::Y
+            along_normal
+        };
+        scratch.near = near;
+        best
+    }
+
+    /// Scores the pivot with the approach axis `normal` (unit, sky side) through the plane of
+    /// `centroid`: the height profile, the three terms and the opposing-pair rule.
+    #[allow(clippy::too_many_arguments)]
+    fn score_axis(
+        &self,
+        pivot: DVec3,
+        centroid: DVec3,
+        normal: DVec3,
+        plane_rms: f64,
+        near: &[DVec3],
+        reference: Option<DVec3>,
+        closure: Closure,
+        scratch: &mut Scratch,
+        shortcuts: bool,
+    ) -> GraspScore {
+        let p = &self.params;
+        let Scratch {
+            ball,
+            top,
+            depth,
+            sector_fit,
+            chosen,
+            ..
+        } = scratch;
+        let origin = pivot - (pivot - centroid).dot(normal) * normal;
+        // The sectors' reference direction: the terrain's x axis projected (the surface-normal
+        // approach, as the pose's x axis), or the neighbourhood's major axis for the straight
+        // approach, whose opposing pairs must not depend on how the input is turned about its
+        // up (a pair is the same for either sign of it).
+        let projected = |d: DVec3| (d - d.dot(normal) * normal).length();
+        let reference = match reference {
+            Some(major) if projected(major) > 0.1 => major,
+            _ if projected(DVec3::X) > 0.1 => DVec3::X,
+            _ => DVec3::Y,
         };
         let t1 = (reference - reference.dot(normal) * normal).normalize();
         let t2 = normal.cross(t1);
@@ -276,7 +351,6 @@ impl GraspScorer {
             }
         }
         let h0 = if core.is_finite() { core } else { 0.0 };
-        let plane_rms = eig[0].max(0.0).sqrt();
 
         // A shortcut's score: G_P 0 exactly, the pose at the palm, the figures it computed.
         let shortcut = |fit: GraspFit| GraspScore {
@@ -330,6 +404,8 @@ impl GraspScorer {
         ball.clear();
         self.grid.gather_within(origin, p.query_radius(), ball);
         let top = top.as_mut_slice();
+        let palm2 = p.palm_radius * p.palm_radius;
+        let mut palm_top = f64::NEG_INFINITY;
         for q in ball.iter() {
             let v = *q - origin;
             let (h, x, y) = (v.dot(normal), v.dot(t1), v.dot(t2));
@@ -340,6 +416,9 @@ impl GraspScorer {
             if shortcuts && h - h0 >= not_free_rise {
                 rise = h;
                 break;
+            }
+            if r2 <= palm2 {
+                palm_top = palm_top.max(h);
             }
             let r = r2.sqrt();
             let ring = ((r / ring_width) as i32).clamp(0, last_ring) as usize;
@@ -361,26 +440,39 @@ impl GraspScorer {
         } else {
             0.0
         };
-        let free = 1.0 - smoothstep(p.free_tolerance, 2.0 * p.free_tolerance, clearance);
+        // The palm disc itself tolerates less than the open spines: surface D_os above the palm
+        // within its radius (a flank rising under a straight approach) leaves it no seat.
+        let palm_rise = if palm_top.is_finite() {
+            palm_top - h0
+        } else {
+            0.0
+        };
+        let free = (1.0 - smoothstep(p.free_tolerance, 2.0 * p.free_tolerance, clearance))
+            * (1.0 - smoothstep(p.free_tolerance / 2.0, p.free_tolerance, palm_rise));
 
         // 4. Per sector: wrap (drop within R_os) and contact (slope where the spines meet it).
         let first_outer = ((p.palm_radius / p.ring_width).floor() as usize).min(rings - 1);
         let window = ((core_radius / p.ring_width).round() as usize).max(1);
-        let mut worst = 1.0f64;
-        let (mut wrap_min, mut contact_min) = (1.0f64, 1.0f64);
-        let (mut drop_min, mut slope_min) = (f64::INFINITY, f64::INFINITY);
-        let (mut depth_sum, mut depth_n) = (0.0, 0usize);
         let mut seen = 0usize;
         depth.clear();
         depth.resize(rings, 0.0);
+        sector_fit.clear();
         for sector in 0..sectors {
             let row = top.get(sector * rings..(sector + 1) * rings).unwrap_or(&[]);
             // Rings beyond the last measured one, when the surface had already dropped by the
             // wrap depth there, are below the neighbourhood (a steep flank leaving the query
             // ball), not unseen: they count as measured, at least as deep as the ball's edge.
             let last = row.iter().rposition(|t| t.is_finite());
+            // Only a flank that reaches within L_S of the query ball's bottom can have left it;
+            // a surface ending far above it (the floor in a small hold's shadow) is unseen.
+            let q2 = p.query_radius().powi(2);
             let fell_away = last.filter(|&j| {
-                j >= first_outer && row.get(j).is_some_and(|t| h0 - t >= p.wrap_depth)
+                let r = (j as f64 + 1.0) * p.ring_width;
+                let bottom = -(q2 - r * r).max(0.0).sqrt();
+                j >= first_outer
+                    && row
+                        .get(j)
+                        .is_some_and(|t| h0 - t >= p.wrap_depth && t - bottom <= p.wrap_depth)
             });
             let measured = row
                 .iter()
@@ -389,14 +481,14 @@ impl GraspScorer {
                 .count()
                 + fell_away.map_or(0, |j| rings - 1 - j);
             if 2 * measured < rings - first_outer {
-                // Unseen (occluded or beyond the data): neutral, counted below.
+                // Unseen (occluded or beyond the data): neutral in its pair, counted below.
+                sector_fit.push(None);
                 continue;
             }
             seen += 1;
             fill_profile(row, h0, depth);
             if let Some(j) = fell_away {
                 let last_depth = depth.get(j).copied().unwrap_or(0.0);
-                let q2 = p.query_radius().powi(2);
                 for (k, slot) in depth.iter_mut().enumerate().skip(j + 1) {
                     let r = (k as f64 + 0.5) * p.ring_width;
                     *slot = last_depth.max(h0 + (q2 - r * r).max(0.0).sqrt());
@@ -408,11 +500,16 @@ impl GraspScorer {
                 .filter(|t| t.is_finite())
                 .fold(f64::NEG_INFINITY, |a, t| a.max(h0 - *t));
             let wrap = smoothstep(p.wrap_depth / 2.0, p.wrap_depth, drop);
-            let (contact, slope) = match contact_ring(p, depth) {
-                Some(j) => {
+            // The spines meet measured surface: a contact inside a wide gap of the profile (the
+            // shadow behind a hold seen from one side, bridged by interpolation) is none.
+            let measured_near = |j: usize| {
+                let lo = j.saturating_sub(window);
+                row.get(lo..=(j + window).min(rings - 1))
+                    .is_some_and(|near| near.iter().any(|t| t.is_finite()))
+            };
+            let (contact, slope, contact_depth) = match contact_ring(p, depth) {
+                Some(j) if fell_away.is_some_and(|f| j > f) || measured_near(j) => {
                     let alpha = contact_slope(depth, j, window, p.ring_width);
-                    depth_sum += depth.get(j).copied().unwrap_or(0.0);
-                    depth_n += 1;
                     (
                         smoothstep(
                             p.min_contact_slope - p.contact_slope_ramp,
@@ -420,17 +517,71 @@ impl GraspScorer {
                             alpha,
                         ),
                         alpha.to_degrees(),
+                        depth.get(j).copied(),
                     )
                 }
-                None => (0.0, 0.0),
+                _ => (0.0, 0.0, None),
             };
-            worst = worst.min(wrap * contact);
-            wrap_min = wrap_min.min(wrap);
-            contact_min = contact_min.min(contact);
-            drop_min = drop_min.min(drop);
-            slope_min = slope_min.min(slope);
+            sector_fit.push(Some(SectorFit {
+                wrap,
+                contact,
+                drop,
+                slope,
+                contact_depth,
+            }));
         }
-        if seen < p.min_seen_sectors {
+        // 5. Closure (docs/METHOD.md, "Closure"). All around: every seen sector must hold (an
+        //    approach along the local surface normal, which can sit anywhere on a feature).
+        //    Opposing pair: spines hold where they engage the surface from two opposite sides;
+        //    the best pair of opposite sectors decides, an unseen side is neutral and a pair with
+        //    neither side seen is no candidate (the straight approach along the terrain's up).
+        chosen.clear();
+        let mut worst = match closure {
+            Closure::AllAround => {
+                chosen.extend(sector_fit.iter().flatten().copied());
+                chosen.iter().fold(1.0f64, |a, s| a.min(s.wrap * s.contact))
+            }
+            Closure::OpposingPair => {
+                let mut best: Option<(f64, usize, usize)> = None;
+                for k in 0..sectors {
+                    let opposite = (k + sectors / 2) % sectors;
+                    if opposite < k {
+                        continue;
+                    }
+                    let sides = [k, opposite].map(|i| sector_fit.get(i).copied().flatten());
+                    if sides.iter().all(Option::is_none) {
+                        continue;
+                    }
+                    let value = sides
+                        .iter()
+                        .flatten()
+                        .fold(1.0f64, |a, s| a.min(s.wrap * s.contact));
+                    if best.map_or(true, |(v, _, _)| value > v) {
+                        best = Some((value, k, opposite));
+                    }
+                }
+                match best {
+                    Some((value, k, opposite)) => {
+                        let mut sides = [k, opposite].map(|i| sector_fit.get(i).copied().flatten());
+                        if k == opposite {
+                            sides[1] = None;
+                        }
+                        chosen.extend(sides.into_iter().flatten());
+                        value
+                    }
+                    None => 0.0,
+                }
+            }
+        };
+        let fold = |f: fn(&SectorFit) -> f64| chosen.iter().map(f).fold(f64::INFINITY, f64::min);
+        let (mut wrap_min, mut contact_min) =
+            (fold(|s| s.wrap).min(1.0), fold(|s| s.contact).min(1.0));
+        let (drop_min, slope_min) = (fold(|s| s.drop), fold(|s| s.slope));
+        let (depth_sum, depth_n) = chosen
+            .iter()
+            .filter_map(|s| s.contact_depth)
+            .fold((0.0, 0usize), |(sum, n), d| (sum + d, n + 1));
+        if seen < p.min_seen_sectors || chosen.is_empty() {
             worst = 0.0;
             wrap_min = wrap_min.min(0.0);
             contact_min = contact_min.min(0.0);
@@ -466,11 +617,35 @@ impl GraspScorer {
     }
 }
 
+/// How the sectors' terms combine into G_P (docs/METHOD.md, "Closure").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Closure {
+    /// Every seen sector must hold: the approach along the local surface normal.
+    AllAround,
+    /// The best pair of opposite sectors must hold: the straight approach along the terrain's
+    /// up (a pinch across a bar, a hold seen from one side).
+    OpposingPair,
+}
+
+/// One sector's terms and figures.
+#[derive(Debug, Clone, Copy)]
+struct SectorFit {
+    wrap: f64,
+    contact: f64,
+    drop: f64,
+    slope: f64,
+    contact_depth: Option<f64>,
+}
+
 /// Per-thread buffers reused across pivots (the result never depends on their history).
 #[derive(Debug, Default)]
 struct Scratch {
     /// The points within the normal radius of the pivot.
     near: Vec<DVec3>,
+    /// Per sector: its fit, `None` where the sector is unseen.
+    sector_fit: Vec<Option<SectorFit>>,
+    /// The seen sectors the closure rule judged by.
+    chosen: Vec<SectorFit>,
     /// The points within the query radius of the axis origin.
     ball: Vec<DVec3>,
     top: Vec<f64>,

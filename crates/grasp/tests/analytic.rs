@@ -208,3 +208,59 @@ fn unseen_sectors_are_neutral_until_too_few_are_seen() {
     assert_eq!(both[0], gtd_grasp::GraspScore::NONE);
     assert_eq!(both[1], scorer.score(top));
 }
+
+/// Half cylinder (a bar lying along y) of radius `r` on the ground, `length` long.
+fn bar(r: f64, length: f64) -> impl Fn(f64, f64) -> f64 {
+    move |x, y| {
+        if y.abs() <= length / 2.0 {
+            (r * r - x * x).max(0.0).sqrt()
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The opposing-pair closure (docs/METHOD.md "Approach axes and closure"): a bar broader than
+/// the gripper's open span along its axis is pinched across its crest along the terrain's up
+/// (LIMBERO's test field), while its flank and the floor beside it stay below 0.3; the all-around
+/// closure alone would reject the crest (no drop along the bar).
+#[test]
+fn bars_are_pinched_across_their_crest() {
+    let cs = 0.004;
+    let p = params("limbero", cs);
+    let points = height_field(bar(0.09, 0.5), 0.3, cs, 0.0005, 21);
+    let scorer = GraspScorer::new(&points, p).unwrap();
+    let crest = scorer.score(voxel_of(DVec3::new(0.0, 0.0, 0.09), cs));
+    assert!(crest.graspability > 0.8, "{:?}", crest.fit);
+    let pose = crest.pose.unwrap();
+    assert!(pose.approach.z > 0.99, "{pose:?}");
+    let floor = scorer.score(voxel_of(DVec3::new(0.22, 0.0, 0.0), cs));
+    assert!(floor.graspability < 0.3, "{:?}", floor.fit);
+}
+
+/// HubRobo on a hold seen from one side (the far half of the dome and its shadow missing, a
+/// depth camera's 1.5 mm noise): graspable at the top, not on the flank the camera sees.
+#[test]
+fn one_sided_small_holds_are_graspable_at_the_top() {
+    let cs = 0.002;
+    let p = params("hubrobo", cs);
+    let r = 0.035;
+    let full = height_field(dome(r, 0.0, 0.0), 0.09, cs, 0.0015, 5);
+    // Seen from +x: the hold's far side (x < −0.005) and its shadow on the floor are missing.
+    let seen: Vec<DVec3> = full
+        .iter()
+        .copied()
+        .filter(|q| q.x > -0.005 || q.x < -0.06 || q.y.abs() > r + 0.01)
+        .collect();
+    let scorer = GraspScorer::new(&seen, p).unwrap();
+    let pivots = voxel_pivots(&seen, cs, |c| {
+        c.truncate().length() < 0.008 && c.z > r - 0.006
+    });
+    let (top, at) = max_score(&scorer, &pivots);
+    assert!(top > 0.8, "top G_P {top} at {at}");
+    let flank = scorer.score(voxel_of(
+        DVec3::new(0.028, 0.0, (r * r - 0.028f64.powi(2)).sqrt()),
+        cs,
+    ));
+    assert!(flank.graspability < 0.5, "flank {:?}", flank.fit);
+}

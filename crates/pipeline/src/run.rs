@@ -241,6 +241,10 @@ pub struct Pipeline {
     pub(crate) grasp: Option<GraspParams>,
 }
 
+/// Method `gtd`: how far below a target's best G_P a member may score and still be chosen as
+/// its best voxel for being higher (the peak of the hold).
+pub const PEAK_TIE: f64 = 0.05;
+
 pub(crate) struct Clock {
     pub(crate) timings: Vec<StageTime>,
     last: Instant,
@@ -757,24 +761,34 @@ impl Pipeline {
         let tolerance = c.curvature.cluster_tolerance.unwrap_or(palm_m);
         let mut clusters = gtd_convex::cluster_targets(&pivots, &gp, &candidates, tolerance)
             .map_err(stage_failed("targets"))?;
-        // Method `gtd`: many voxels of a hold score G_P = 1 (it can be grasped from a range of
-        // directions); among the members that tie with the best, the one nearest the centroid
-        // is the best voxel — the top of a dome, not a point on its rim.
+        // Method `gtd`: many voxels of a hold score nearly alike (it can be grasped from a range
+        // of directions); among the members within PEAK_TIE of the best G_P, the highest (terrain
+        // z; ties: nearest the centroid) is the best voxel — the hold's peak, where a planner
+        // puts the gripper (SPEC "Two methods" 8), not a point on its rim or flank.
         if c.method == Method::Gtd {
+            // A target spanning two holds whose graspable flanks touch (HubRobo's holds, 6–8 cm
+            // apart) is one target per hold top (docs/METHOD.md, "Targets").
+            clusters =
+                gtd_convex::split_at_peaks(clusters, &pivots, &gp, tolerance / 2.0, tolerance)
+                    .map_err(stage_failed("targets"))?;
             for t in &mut clusters {
-                let mut best = (t.best - t.centroid).length();
+                let floor = t.score - PEAK_TIE;
+                let key = |p: DVec3| (p.z, -(p - t.centroid).length());
+                let mut best: Option<(usize, DVec3, f64)> = None;
                 for &i in &t.member_indices {
                     let (Some(&g), Some(&p)) = (gp.get(i), pivots.get(i)) else {
                         continue;
                     };
-                    let dist = (p - t.centroid).length();
-                    if g >= t.score && dist < best {
-                        best = dist;
-                        t.best = p;
-                        t.best_index = i;
+                    if g >= floor && best.map_or(true, |(_, b, _)| key(p) > key(b)) {
+                        best = Some((i, p, g));
                     }
                 }
+                if let Some((i, p, g)) = best {
+                    (t.best_index, t.best, t.score) = (i, p, g);
+                }
             }
+            // Ranked by the best voxel's G_P (stable: equal scores keep the clustering's order).
+            clusters.sort_by(|a, b| b.score.total_cmp(&a.score));
         }
         d.targets = clusters
             .into_iter()
