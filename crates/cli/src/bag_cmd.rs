@@ -227,6 +227,7 @@ pub fn run(a: &DetectArgs, path: &Path) -> Result<(), CliError> {
         ));
     }
     let pipeline: Pipeline = crate::detect::build_pipeline(a)?;
+    let sources = crate::detect::effective_config_with_sources(a)?.1;
     let threshold = pipeline.config().matching.graspability_threshold;
     let voxel_size = pipeline.config().grid.voxel_size;
     let bag = Bag::open(path)?;
@@ -325,6 +326,7 @@ pub fn run(a: &DetectArgs, path: &Path) -> Result<(), CliError> {
             read_ms,
             frame: a.frame,
             warnings,
+            config_sources: sources.clone(),
         };
         let data = MapData::new(&pipeline, &d, &info, b.maps && a.export_voxels);
         if let Some(w) = writer.as_mut() {

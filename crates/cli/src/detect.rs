@@ -201,13 +201,99 @@ pub fn base_config(config: Option<&Path>, preset: Option<&str>) -> Result<Config
     }
 }
 
+/// Where each per-gripper setting of the effective config came from (report.json
+/// `config_sources`): `preset NAME`, `gripper NAME`, `config FILE` or `flag --NAME`; the derived
+/// values (`ground.clearance`, `curvature.radius`) say so when unset.
+pub type ConfigSources = std::collections::BTreeMap<String, String>;
+
+/// The dotted keys a TOML config file sets (`grid.voxel_size`, …); empty when unreadable (the
+/// config parser reports that).
+fn keys_in_config_file(path: &Path) -> std::collections::BTreeSet<String> {
+    fn walk(prefix: &str, t: &toml::Table, out: &mut std::collections::BTreeSet<String>) {
+        for (k, v) in t {
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            if let toml::Value::Table(inner) = v {
+                walk(&key, inner, out);
+            }
+            out.insert(key);
+        }
+    }
+    let mut out = std::collections::BTreeSet::new();
+    if let Some(table) = gtd_io::read_regular_text(path)
+        .ok()
+        .and_then(|text| text.parse::<toml::Table>().ok())
+    {
+        walk("", &table, &mut out);
+    }
+    out
+}
+
 /// Builds the effective config: the preset (`--preset`, or the config file's `preset` key),
-/// then the config file's keys, then the command-line options.
+/// then the settings of the gripper (`--gripper` or the config file's `gripper.preset`) where
+/// it is not the preset's own, then the config file's keys, then the command-line options.
 pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
+    effective_config_with_sources(a).map(|(c, _)| c)
+}
+
+/// As [`effective_config`], with where each per-gripper setting came from.
+pub fn effective_config_with_sources(a: &DetectArgs) -> Result<(Config, ConfigSources), CliError> {
     let mut c = base_config(a.config.as_deref(), a.preset.as_deref())?;
-    if let Some(g) = &a.gripper {
-        c.gripper.preset = g.clone();
-        c.gripper.params = None;
+    let file_keys = a
+        .config
+        .as_deref()
+        .map(keys_in_config_file)
+        .unwrap_or_default();
+    let file_label = a
+        .config
+        .as_deref()
+        .map(|p| format!("config {}", p.display()))
+        .unwrap_or_default();
+    let flags: [(&str, bool, &str); 3] = [
+        (
+            "grid.voxel_size",
+            a.voxel_size.is_some(),
+            "flag --voxel-size",
+        ),
+        ("matching.tsv", a.tsv.is_some(), "flag --tsv"),
+        ("gripper.h_add", a.h_add.is_some(), "flag --h-add"),
+    ];
+    let mut sources = ConfigSources::new();
+    let preset_label = format!("preset {}", c.preset);
+    for key in gtd_pipeline::GRIPPER_DEFAULT_KEYS {
+        let label = if file_keys.contains(key) {
+            &file_label
+        } else {
+            &preset_label
+        };
+        sources.insert(key.into(), label.clone());
+    }
+    let gripper_chosen = a.gripper.is_some() || file_keys.contains("gripper.preset");
+    if gripper_chosen && (a.gripper.is_some() || c.gripper.params.is_none()) {
+        let name = a
+            .gripper
+            .clone()
+            .unwrap_or_else(|| c.gripper.preset.clone());
+        let explicit = |key: &str| file_keys.contains(key);
+        for key in c.select_gripper(&name, explicit) {
+            sources.insert(key.into(), format!("gripper {}", c.gripper.preset));
+        }
+    }
+    sources.insert(
+        "gripper.preset".into(),
+        match (&a.gripper, file_keys.contains("gripper.preset")) {
+            (Some(_), _) => "flag --gripper".into(),
+            (None, true) => file_label.clone(),
+            (None, false) => preset_label.clone(),
+        },
+    );
+    for (key, given, label) in flags {
+        if given {
+            sources.insert(key.into(), label.into());
+        }
     }
     if let Some(m) = a.model {
         // `--model` picks the family; the config's `exclude_outside` is kept.
@@ -251,8 +337,26 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
     if let Some(cr) = a.criterion {
         c.curvature.criterion = cr;
     }
+    sources.insert(
+        "ground.clearance".into(),
+        match (a.ground_clearance, file_keys.contains("ground.clearance")) {
+            (Some(_), _) => "flag --ground-clearance".into(),
+            (None, true) => file_label.clone(),
+            (None, false) => "derived: H_c / 3 of the gripper".into(),
+        },
+    );
+    sources.insert(
+        "curvature.radius".into(),
+        if file_keys.contains("curvature.radius") {
+            file_label.clone()
+        } else if c.method == gtd_pipeline::Method::Thesis {
+            "method thesis (0.09 m)".into()
+        } else {
+            format!("gripper {}", c.gripper.preset)
+        },
+    );
     c.validate().map_err(|e| CliError::Usage(e.to_string()))?;
-    Ok(c)
+    Ok((c, sources))
 }
 
 /// The pipeline of the effective config, with the `--mask-csv` mask if given; checks
@@ -383,6 +487,7 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
         read_ms,
         frame: a.frame,
         warnings,
+        config_sources: effective_config_with_sources(a)?.1,
     };
     let data = MapData::new(&pipeline, &detection, &info, a.export_voxels);
     let mut set = data.outputs()?;

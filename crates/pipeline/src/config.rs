@@ -375,6 +375,106 @@ fn merge_toml(base: &mut toml::Value, over: toml::Value) {
     }
 }
 
+/// The settings that belong to a gripper preset rather than to a scene (docs/METHOD.md,
+/// "Per-gripper defaults"): the voxel size the SRL code runs the gripper at, method `thesis`'s
+/// TSV and H_add as the SRL reference sets them per gripper, and method `gtd`'s curvature radius.
+/// The thesis's parameter sets (Tab. 2-1, [`preset`]) are SCAR-E's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GripperDefaults {
+    /// Voxel size \[m\].
+    pub voxel_size: f64,
+    /// Method `thesis`'s penalty threshold TSV (`matching.tsv`).
+    pub tsv: i64,
+    /// Void layers above the pivot (`gripper.h_add`).
+    pub h_add: usize,
+    /// Method `gtd`'s curvature radius \[m\].
+    pub curvature_radius: f64,
+}
+
+/// The gripper whose settings the thesis's parameter sets (Tab. 2-1) carry.
+pub const PRESET_GRIPPER: &str = "scar-e";
+
+/// The [`GripperDefaults`] of gripper preset `name` (`scar-e`, `hubrobo`, `limbero`); `None` for
+/// other names.
+///
+/// ```
+/// let l = gtd_pipeline::gripper_defaults("limbero").unwrap();
+/// assert_eq!((l.tsv, l.h_add), (100, 3));
+/// ```
+pub fn gripper_defaults(name: &str) -> Option<GripperDefaults> {
+    Some(match name {
+        // Tab. 2-1 (scenarios 2-4) and the thesis's curvature radius.
+        "scar-e" => GripperDefaults {
+            voxel_size: 0.01,
+            tsv: 120,
+            h_add: 1,
+            curvature_radius: THESIS_CURVATURE_RADIUS,
+        },
+        // The thesis's HubRobo case (leaning bouldering holds) runs at 2 mm voxels; the SRL
+        // MATLAB configuration of this gripper keeps TSV 120.
+        "hubrobo" => GripperDefaults {
+            voxel_size: 0.002,
+            tsv: 120,
+            h_add: 1,
+            curvature_radius: 0.03,
+        },
+        // The public LIMBERO configuration of the C++ reference: TSV 100, H_add 3, 1–2 mm voxels.
+        "limbero" => GripperDefaults {
+            voxel_size: 0.002,
+            tsv: 100,
+            h_add: 3,
+            curvature_radius: 0.06,
+        },
+        _ => return None,
+    })
+}
+
+/// Keys a [`GripperDefaults`] sets, by their config path.
+pub const GRIPPER_DEFAULT_KEYS: [&str; 3] = ["grid.voxel_size", "matching.tsv", "gripper.h_add"];
+
+impl Config {
+    /// Selects gripper preset `name` (case-insensitive; explicit geometry is dropped) and, when
+    /// it is not the preset's own gripper ([`PRESET_GRIPPER`]), brings the settings that belong to
+    /// it ([`gripper_defaults`]) except the keys for which `explicit(key)` holds (set by a config
+    /// file or a flag). Returns the keys it changed.
+    ///
+    /// ```
+    /// let mut c = gtd_pipeline::preset("scenario4-prescan").unwrap();
+    /// let changed = c.select_gripper("HubRobo", |key| key == "matching.tsv");
+    /// assert_eq!(c.gripper.preset, "hubrobo");
+    /// assert_eq!(c.grid.voxel_size, 0.002);
+    /// assert_eq!(changed, ["grid.voxel_size", "gripper.h_add"]);
+    /// ```
+    pub fn select_gripper(
+        &mut self,
+        name: &str,
+        explicit: impl Fn(&str) -> bool,
+    ) -> Vec<&'static str> {
+        let name = name.trim().to_ascii_lowercase();
+        self.gripper.params = None;
+        self.gripper.preset = name.clone();
+        let mut changed = Vec::new();
+        if name == PRESET_GRIPPER {
+            return changed;
+        }
+        let Some(d) = gripper_defaults(&name) else {
+            return changed;
+        };
+        for key in GRIPPER_DEFAULT_KEYS {
+            if explicit(key) {
+                continue;
+            }
+            match key {
+                "grid.voxel_size" => self.grid.voxel_size = d.voxel_size,
+                "matching.tsv" => self.matching.tsv = d.tsv,
+                _ => self.gripper.h_add = d.h_add,
+            }
+            changed.push(key);
+        }
+        changed
+    }
+}
+
 /// The presets of thesis Tab. 2-1, all with the SCAR-E gripper.
 pub const PRESET_NAMES: [&str; 6] = [
     "scenario1",
@@ -420,11 +520,10 @@ impl Config {
         }
         match self.method {
             Method::Thesis => THESIS_CURVATURE_RADIUS,
-            Method::Gtd => match (&self.gripper.params, self.gripper.preset.as_str()) {
+            Method::Gtd => match (&self.gripper.params, gripper_defaults(&self.gripper.preset)) {
                 (Some(p), _) => p.finger_joint_diameter / 1000.0,
-                (None, "hubrobo") => 0.03,
-                (None, "limbero") => 0.06,
-                (None, _) => THESIS_CURVATURE_RADIUS,
+                (None, Some(d)) => d.curvature_radius,
+                (None, None) => THESIS_CURVATURE_RADIUS,
             },
         }
     }

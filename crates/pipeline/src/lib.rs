@@ -35,9 +35,10 @@ mod run;
 pub mod tiles;
 
 pub use config::{
-    preset, preset_description, CloudKindName, Config, Criterion, CurvatureConfig, CurvatureScope,
-    GridConfig, GripperConfig, GripperParamsConfig, GroundConfig, MatchingConfig, Method,
-    OrientationConfig, PreprocessConfig, PRESET_NAMES, THESIS_CURVATURE_RADIUS,
+    gripper_defaults, preset, preset_description, CloudKindName, Config, Criterion,
+    CurvatureConfig, CurvatureScope, GridConfig, GripperConfig, GripperDefaults,
+    GripperParamsConfig, GroundConfig, MatchingConfig, Method, OrientationConfig, PreprocessConfig,
+    GRIPPER_DEFAULT_KEYS, PRESET_GRIPPER, PRESET_NAMES, THESIS_CURVATURE_RADIUS,
 };
 pub use gtd_grasp::{GraspFit, GraspPose, GraspScore};
 /// The stage crates' own choice types used by [`Config`], re-exported so that callers can set

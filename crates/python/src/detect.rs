@@ -82,8 +82,20 @@ pub(crate) fn build_config(
     gripper: Option<&Bound<'_, PyAny>>,
     overrides: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Config> {
-    let base = gtd_pipeline::preset(preset).map_err(value_error)?;
+    let mut base = gtd_pipeline::preset(preset).map_err(value_error)?;
     let mut list: Vec<(String, Value)> = Vec::new();
+    // Keys the caller sets by keyword (dotted path or last name): the gripper's defaults do not
+    // replace them (as `gtd detect --gripper` with --voxel-size / --tsv / --h-add).
+    let mut explicit: Vec<String> = Vec::new();
+    if let Some(d) = overrides {
+        for k in d.keys() {
+            explicit.push(k.extract()?);
+        }
+    }
+    let is_explicit = |key: &str| {
+        let last = key.rsplit('.').next().unwrap_or(key);
+        explicit.iter().any(|k| k == key || k == last)
+    };
     if let Some(g) = gripper.filter(|g| !g.is_none()) {
         if let Ok(p) = g.cast::<GripperParams>() {
             list.push((
@@ -91,7 +103,9 @@ pub(crate) fn build_config(
                 serde_json::to_value(p.get().0).map_err(value_error)?,
             ));
         } else if let Ok(name) = g.extract::<String>() {
-            list.push(("gripper.preset".into(), Value::String(name)));
+            // The gripper's own settings (voxel size, TSV, H_add) where it is not the preset's.
+            base.select_gripper(&name, is_explicit);
+            list.push(("gripper.preset".into(), Value::String(base.gripper.preset.clone())));
             list.push(("gripper.params".into(), Value::Null));
         } else {
             return Err(value_error(

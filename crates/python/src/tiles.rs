@@ -213,6 +213,7 @@ impl TiledMap {
                 read_ms,
                 frame,
                 warnings: gtd_report::frame_warning(&detection).into_iter().collect(),
+                ..RunInfo::default()
             };
             let data = MapData::new(&self.pipeline, &detection, &info, export_voxels);
             let mut set = data.outputs().map_err(report_error)?;

@@ -212,6 +212,9 @@ pub struct RunInfo {
     pub frame: MapFrame,
     /// Warnings to carry in the report (also printed by the CLI).
     pub warnings: Vec<String>,
+    /// Where per-gripper settings came from (`config key → preset NAME | gripper NAME |
+    /// config FILE | flag --NAME | derived …`), as the caller layered them.
+    pub config_sources: BTreeMap<String, String>,
 }
 
 /// `report.json`.
@@ -261,6 +264,9 @@ pub struct Report {
     pub warnings: Vec<String>,
     /// The effective configuration (preset plus every override).
     pub config: Config,
+    /// Where the per-gripper settings of `config` came from (see [`RunInfo::config_sources`]).
+    #[serde(default)]
+    pub config_sources: BTreeMap<String, String>,
     /// Wall times \[ms\]: `read_input`, each stage, `total_stages`.
     pub times_ms: BTreeMap<String, f64>,
 }
@@ -373,6 +379,7 @@ impl Report {
             map_frame: info.frame,
             warnings: info.warnings.clone(),
             config: c.clone(),
+            config_sources: info.config_sources.clone(),
             times_ms: times,
         }
     }
