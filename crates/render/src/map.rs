@@ -388,8 +388,12 @@ fn draw_scale_bar(image: &mut Image, layout: &Layout) {
     );
 }
 
-/// Length of a target's approach arrow in the terrain (a gripper's reach).
+/// Longest approach arrow in the terrain (SCAR-E's reach).
 const APPROACH_ARROW_M: f64 = 0.12;
+/// An approach arrow is at most this share of the map's larger extent, so that on a small
+/// gripper's map (HubRobo's holds, 0.4 m across) it stays at the features' scale (a few
+/// centimetres) and inside the picture.
+const APPROACH_ARROW_SHARE: f64 = 0.08;
 
 /// The approach arrow: from `tail` (above the surface) to the target at `tip`, black on a white
 /// outline, with a head at the tip; nothing when it projects to under two pixels (seen from
@@ -469,6 +473,8 @@ fn render(
     let u_range = (u_range.0 - pad, u_range.1 + pad);
     let v_range = (v_range.0 - pad, v_range.1 + pad);
     let layout = layout(u_range, v_range, kind, !targets.is_empty(), long_side_px);
+    let arrow_m = APPROACH_ARROW_M
+        .min(APPROACH_ARROW_SHARE * (u_range.1 - u_range.0).max(v_range.1 - v_range.0));
 
     let mut canvas = DepthCanvas::new(layout.width, layout.height, BACKGROUND);
     let shades = if oblique {
@@ -494,8 +500,21 @@ fn render(
         let (u, v, _) = view.project(target.terrain);
         let (x, y) = layout.to_pixel(u, v);
         if let Some(approach) = target.approach.filter(|a| a.is_finite()) {
-            let (au, av, _) = view.project(target.terrain + approach * APPROACH_ARROW_M);
-            draw_arrow(&mut image, &layout, layout.to_pixel(au, av), (x, y));
+            let (au, av, _) = view.project(target.terrain + approach * arrow_m);
+            let (tx, ty) = layout.to_pixel(au, av);
+            // Inside the picture: the tail is pulled back along the arrow onto the canvas.
+            let (w, h) = (f64::from(layout.width - 1), f64::from(layout.height - 1));
+            let mut t = 1.0f64;
+            for (tail, tip, max) in [(tx, x, w), (ty, y, h)] {
+                if tail < 0.0 && tip > tail {
+                    t = t.min(tip / (tip - tail));
+                } else if tail > max && tip < tail {
+                    t = t.min((max - tip) / (tail - tip));
+                }
+            }
+            let t = t.clamp(0.0, 1.0);
+            let tail = (x + (tx - x) * t, y + (ty - y) * t);
+            draw_arrow(&mut image, &layout, tail, (x, y));
         }
         draw_marker(&mut image, &layout, x, y, &target.rank.to_string());
     }
