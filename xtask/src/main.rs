@@ -20,6 +20,7 @@ mod copc;
 mod fixtures;
 mod fuzz;
 mod quality;
+mod quality_real;
 mod realdata;
 mod ros2;
 mod tiles;

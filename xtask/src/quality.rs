@@ -178,7 +178,7 @@ pub fn evaluate(scene: &LabelledScene, method: Method) -> Result<(Metrics, Detec
 }
 
 /// Pictures: the graspability top view of `d` (terrain frame) as PNG bytes.
-fn picture(d: &Detection) -> Result<Vec<u8>, String> {
+pub(crate) fn picture(d: &Detection) -> Result<Vec<u8>, String> {
     let points: Vec<gtd_render::MapPoint> = d
         .scores
         .iter()
@@ -296,11 +296,31 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let specs: Vec<LabelledSceneSpec> = (0..n).map(LabelledSceneSpec::benchmark).collect();
     let report = benchmark(&specs, &[1, 11])?;
     println!("{}", report.table);
+    // The real clouds, each with its own gripper (needs ../shared/data; required on CI).
+    let data = crate::data_dir();
+    let real = if data.join("README.md").exists() {
+        let labels = crate::workspace_root().join("fixtures/labels");
+        let (table, misses, pictures) = crate::quality_real::run(&data, &labels)?;
+        println!("{table}");
+        Some((table, misses, pictures))
+    } else if std::env::var_os("CI").is_some() {
+        return Err(format!(
+            "real data missing at {} (required when CI is set)",
+            data.display()
+        ));
+    } else {
+        println!(
+            "quality: real clouds SKIPPED — no real data at {}",
+            data.display()
+        );
+        None
+    };
     if write {
         let root = crate::workspace_root();
         let dir = root.join("docs/quality");
         std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-        for (name, bytes) in &report.pictures {
+        let real_pictures = real.iter().flat_map(|(_, _, p)| p.iter());
+        for (name, bytes) in report.pictures.iter().chain(real_pictures) {
             let path = dir.join(name);
             std::fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))?;
         }
@@ -314,7 +334,17 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 path.display()
             ));
         };
-        let new = format!("{}{start}\n{}{}", &text[..a], report.table, &text[b..]);
+        let mut new = format!("{}{start}\n{}{}", &text[..a], report.table, &text[b..]);
+        if let Some((table, _, _)) = &real {
+            let (start, end) = ("<!-- real-table:start -->", "<!-- real-table:end -->");
+            let (Some(a), Some(b)) = (new.find(start), new.find(end)) else {
+                return Err(format!(
+                    "{}: markers {start} … {end} not found",
+                    path.display()
+                ));
+            };
+            new = format!("{}{start}\n{table}{}", &new[..a], &new[b..]);
+        }
         std::fs::write(&path, new).map_err(|e| format!("{}: {e}", path.display()))?;
         eprintln!("quality: wrote {} and {}", path.display(), dir.display());
     }
@@ -324,8 +354,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
         .find(|(m, _)| *m == Method::Gtd)
         .map(|(_, t)| t)
         .ok_or("no gtd totals")?;
-    if gtd.meets_goals() {
+    let real_misses = real.map(|(_, m, _)| m).unwrap_or_default();
+    if gtd.meets_goals() && real_misses.is_empty() {
         Ok(())
+    } else if gtd.meets_goals() {
+        Err(format!(
+            "method gtd misses the real-cloud goals: {}",
+            real_misses.join("; ")
+        ))
     } else {
         Err(format!(
             "method gtd misses the goals: precision {:.3} (≥ {GOAL_PRECISION}), recall {:.3} \
