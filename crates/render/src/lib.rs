@@ -51,7 +51,7 @@ pub use map::{
     MIN_LONG_SIDE_PX, OBLIQUE_AZIMUTH_DEG, OBLIQUE_ELEVATION_DEG,
 };
 pub use raster::Image;
-pub use viewer::{viewer_html, viewer_visible_count};
+pub use viewer::{viewer_html, viewer_html_in_frame, viewer_visible_count};
 
 /// One evaluated voxel of a map.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -81,6 +81,16 @@ pub struct TargetMark {
     /// Approach direction of the grasp pose (terrain frame, unit, out of the surface), drawn as
     /// an arrow pointing down along it onto the target; `None`: no arrow (method `thesis`).
     pub approach: Option<DVec3>,
+}
+
+/// The input frame of a map, for listing targets in it: `p_input = rotation · p_terrain + origin`
+/// (the terrain frame's axes as the rotation's columns, its origin in the input frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InputFrame {
+    /// Terrain → input rotation.
+    pub rotation: glam::DMat3,
+    /// Origin of the terrain frame in the input frame \[m\].
+    pub origin: DVec3,
 }
 
 /// Which map to draw.

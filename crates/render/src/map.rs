@@ -139,6 +139,20 @@ fn legend_rows(kind: MapKind) -> (&'static str, Vec<([u8; 3], &'static str)>) {
     }
 }
 
+/// Legend label of the target marker.
+const TARGET_LABEL: &str = "TARGET RANK";
+/// Legend label of the approach arrow (method `gtd`'s grasp pose: the gripper comes in along it).
+const ARROW_LABEL: &str = "APPROACH";
+
+/// Which target symbols an image shows, so the legend explains each one drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+struct Marks {
+    /// Ranked target rings.
+    targets: bool,
+    /// Approach arrows.
+    arrows: bool,
+}
+
 /// Pixel geometry of a map image.
 struct Layout {
     /// Font scale (image pixels per font pixel).
@@ -170,7 +184,7 @@ fn layout(
     u_range: (f64, f64),
     v_range: (f64, f64),
     kind: MapKind,
-    has_targets: bool,
+    marks: Marks,
     long_side_px: u32,
 ) -> Layout {
     let long = i64::from(long_side_px);
@@ -180,8 +194,11 @@ fn layout(
     let glyph_h = i64::from(font::HEIGHT) * fs;
     let (title, rows) = legend_rows(kind);
     let mut labels: Vec<&str> = rows.iter().map(|r| r.1).collect();
-    if has_targets {
-        labels.push("TARGET RANK");
+    if marks.targets {
+        labels.push(TARGET_LABEL);
+    }
+    if marks.arrows {
+        labels.push(ARROW_LABEL);
     }
     let label_w = labels
         .iter()
@@ -304,13 +321,13 @@ fn scale_bar_length(extent: f64) -> (f64, String) {
     (length, label)
 }
 
-fn draw_legend(image: &mut Image, layout: &Layout, kind: MapKind, has_targets: bool) {
+fn draw_legend(image: &mut Image, layout: &Layout, kind: MapKind, marks: Marks) {
     let fs = i64::from(layout.font_scale);
     let glyph_h = i64::from(font::HEIGHT) * fs;
     let x0 = layout.margin * 2 + layout.map_width;
     let y0 = layout.margin;
     let (title, rows) = legend_rows(kind);
-    let n_rows = rows.len() as i64 + i64::from(has_targets);
+    let n_rows = rows.len() as i64 + i64::from(marks.targets) + i64::from(marks.arrows);
     let height = glyph_h + glyph_h * 2 + n_rows * glyph_h * 2 + glyph_h;
     image.fill_rect(x0, y0, x0 + layout.panel_width, y0 + height, WHITE);
     image.stroke_rect(
@@ -343,7 +360,7 @@ fn draw_legend(image: &mut Image, layout: &Layout, kind: MapKind, has_targets: b
         );
         y += glyph_h * 2;
     }
-    if has_targets {
+    if marks.targets {
         let (cx, cy) = (
             (x0 + glyph_h + swatch / 2) as f64,
             (y + glyph_h * 3 / 4) as f64,
@@ -355,7 +372,22 @@ fn draw_legend(image: &mut Image, layout: &Layout, kind: MapKind, has_targets: b
         image.text(
             x0 + glyph_h + swatch + glyph_h,
             y + glyph_h / 4,
-            "TARGET RANK",
+            TARGET_LABEL,
+            layout.font_scale,
+            BLACK,
+        );
+        y += glyph_h * 2;
+    }
+    if marks.arrows {
+        // The arrow as drawn on the map: across the swatch, head on the right.
+        let mid = (y + glyph_h * 3 / 4) as f64;
+        let sx = (x0 + glyph_h) as f64;
+        let tip = sx + swatch as f64 + 5.0 * f64::from(layout.font_scale);
+        draw_arrow(image, layout, (sx, mid), (tip, mid));
+        image.text(
+            x0 + glyph_h + swatch + glyph_h,
+            y + glyph_h / 4,
+            ARROW_LABEL,
             layout.font_scale,
             BLACK,
         );
@@ -419,26 +451,96 @@ fn draw_arrow(image: &mut Image, layout: &Layout, tail: (f64, f64), tip: (f64, f
     }
 }
 
-/// A target marker: a black-and-white ring with the rank in a white box beside it.
-fn draw_marker(image: &mut Image, layout: &Layout, cx: f64, cy: f64, text: &str) {
+/// A target marker's ring, black on white.
+fn draw_ring(image: &mut Image, layout: &Layout, cx: f64, cy: f64) {
     let fs = f64::from(layout.font_scale);
     let outer = 5.0 * fs;
     image.ring(cx, cy, outer - 2.0 * fs, outer + fs, WHITE);
     image.ring(cx, cy, outer - fs, outer, BLACK);
-    let glyph_h = i64::from(font::HEIGHT * layout.font_scale);
-    let tx = (cx + outer + fs) as i64;
-    let ty = (cy - outer - fs) as i64 - glyph_h;
-    let tw = i64::from(font::text_width(text) * layout.font_scale);
+}
+
+/// A rank label's box in pixels: `[x0, y0, x1, y1)`, its border included.
+type LabelBox = [i64; 4];
+
+fn boxes_overlap(a: &LabelBox, b: &LabelBox) -> bool {
+    a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3]
+}
+
+/// Places each rank label (`sizes`: text width and height in pixels) next to its ring at
+/// `anchors`, in the order given (best rank first, so it keeps the nearest place): the first
+/// of the eight places around the ring, then the same ever farther out, whose box meets no
+/// box placed before it and that lies inside `area` (the image left of the legend); after
+/// `MAX_RINGS` rounds the nearest place. `outer` is the ring's outer radius, `pad` the box's
+/// border.
+fn place_labels(
+    anchors: &[(f64, f64)],
+    sizes: &[(i64, i64)],
+    outer: f64,
+    pad: i64,
+    area: &LabelBox,
+) -> Vec<LabelBox> {
+    const MAX_RINGS: i64 = 12;
+    let mut placed: Vec<LabelBox> = Vec::with_capacity(anchors.len());
+    for (&(cx, cy), &(tw, th)) in anchors.iter().zip(sizes) {
+        let (w, h) = (tw + 2 * pad, th + 2 * pad);
+        let gap = outer.ceil() as i64 + pad;
+        let (cx, cy) = (cx.round() as i64, cy.round() as i64);
+        // Upper right first (where the label always was), then around the ring.
+        let at = |step: i64, place: usize| -> LabelBox {
+            let d = gap + step * (h + pad);
+            let (x0, y0) = match place {
+                0 => (cx + d, cy - d - h),
+                1 => (cx - d - w, cy - d - h),
+                2 => (cx + d, cy + d),
+                3 => (cx - d - w, cy + d),
+                4 => (cx + d, cy - h / 2),
+                5 => (cx - d - w, cy - h / 2),
+                6 => (cx - w / 2, cy - d - h),
+                _ => (cx - w / 2, cy + d),
+            };
+            [x0, y0, x0 + w, y0 + h]
+        };
+        let free = (0..MAX_RINGS)
+            .flat_map(|step| (0..8).map(move |place| (step, place)))
+            .map(|(step, place)| at(step, place))
+            .find(|b| {
+                b[0] >= area[0]
+                    && b[1] >= area[1]
+                    && b[2] <= area[2]
+                    && b[3] <= area[3]
+                    && placed.iter().all(|p| !boxes_overlap(b, p))
+            });
+        placed.push(free.unwrap_or_else(|| at(0, 0)));
+    }
+    placed
+}
+
+/// A rank label: the text in a white box with a black border at `b`, and a thin leader line
+/// from the ring when the box had to move away from it.
+fn draw_label(image: &mut Image, layout: &Layout, ring: (f64, f64), b: &LabelBox, text: &str) {
+    let fs = f64::from(layout.font_scale);
     let pad = i64::from(layout.font_scale) * 2;
-    image.fill_rect(tx - pad, ty - pad, tx + tw + pad, ty + glyph_h + pad, BLACK);
+    let near = |lo: i64, hi: i64, c: f64| c.clamp(lo as f64, hi as f64);
+    let (nx, ny) = (near(b[0], b[2], ring.0), near(b[1], b[3], ring.1));
+    let (dx, dy) = (nx - ring.0, ny - ring.1);
+    let distance = (dx * dx + dy * dy).sqrt();
+    if distance > 12.0 * fs {
+        let start = (
+            ring.0 + dx / distance * 6.0 * fs,
+            ring.1 + dy / distance * 6.0 * fs,
+        );
+        image.line(start, (nx, ny), 2.0 * fs, WHITE);
+        image.line(start, (nx, ny), fs, BLACK);
+    }
+    image.fill_rect(b[0], b[1], b[2], b[3], BLACK);
     image.fill_rect(
-        tx - pad / 2,
-        ty - pad / 2,
-        tx + tw + pad / 2,
-        ty + glyph_h + pad / 2,
+        b[0] + pad / 2,
+        b[1] + pad / 2,
+        b[2] - pad / 2,
+        b[3] - pad / 2,
         WHITE,
     );
-    image.text(tx, ty, text, layout.font_scale, BLACK);
+    image.text(b[0] + pad, b[1] + pad, text, layout.font_scale, BLACK);
 }
 
 fn render(
@@ -468,7 +570,20 @@ fn render(
     let pad = radius_m;
     let u_range = (u_range.0 - pad, u_range.1 + pad);
     let v_range = (v_range.0 - pad, v_range.1 + pad);
-    let layout = layout(u_range, v_range, kind, !targets.is_empty(), long_side_px);
+    // The legend explains the arrow only when one shows (2 px or more; the scale does not
+    // depend on the legend's rows).
+    let scale = layout(u_range, v_range, kind, Marks::default(), long_side_px).scale;
+    let marks = Marks {
+        targets: !targets.is_empty(),
+        arrows: targets.iter().any(|t| {
+            t.approach.filter(|a| a.is_finite()).is_some_and(|a| {
+                let (u0, v0, _) = view.project(t.terrain);
+                let (u1, v1, _) = view.project(t.terrain + a * APPROACH_ARROW_M);
+                (u1 - u0).hypot(v1 - v0) * scale >= 2.0
+            })
+        }),
+    };
+    let layout = layout(u_range, v_range, kind, marks, long_side_px);
 
     let mut canvas = DepthCanvas::new(layout.width, layout.height, BACKGROUND);
     let shades = if oblique {
@@ -487,19 +602,47 @@ fn render(
     }
     let mut image = canvas.image;
 
-    // Worst rank first so the best target's marker ends on top.
+    // Worst rank first so the best target's ring ends on top; then the labels, best first,
+    // each where it meets no label placed before it.
     let mut order: Vec<&TargetMark> = targets.iter().collect();
     order.sort_by_key(|t| std::cmp::Reverse(t.rank));
-    for target in order {
+    let mut rings = Vec::with_capacity(order.len());
+    for target in &order {
         let (u, v, _) = view.project(target.terrain);
         let (x, y) = layout.to_pixel(u, v);
         if let Some(approach) = target.approach.filter(|a| a.is_finite()) {
             let (au, av, _) = view.project(target.terrain + approach * APPROACH_ARROW_M);
             draw_arrow(&mut image, &layout, layout.to_pixel(au, av), (x, y));
         }
-        draw_marker(&mut image, &layout, x, y, &target.rank.to_string());
+        draw_ring(&mut image, &layout, x, y);
+        rings.push((x, y));
     }
-    draw_legend(&mut image, &layout, kind, !targets.is_empty());
+    order.reverse();
+    rings.reverse();
+    let texts: Vec<String> = order.iter().map(|t| t.rank.to_string()).collect();
+    let glyph_h = i64::from(font::HEIGHT * layout.font_scale);
+    let sizes: Vec<(i64, i64)> = texts
+        .iter()
+        .map(|t| (i64::from(font::text_width(t) * layout.font_scale), glyph_h))
+        .collect();
+    let fs = f64::from(layout.font_scale);
+    let area = [
+        0,
+        0,
+        layout.margin * 2 + layout.map_width,
+        i64::from(layout.height),
+    ];
+    let boxes = place_labels(
+        &rings,
+        &sizes,
+        6.0 * fs,
+        i64::from(layout.font_scale) * 2,
+        &area,
+    );
+    for ((ring, b), text) in rings.iter().zip(&boxes).zip(&texts) {
+        draw_label(&mut image, &layout, *ring, b, text);
+    }
+    draw_legend(&mut image, &layout, kind, marks);
     draw_scale_bar(&mut image, &layout);
     Ok(image)
 }
@@ -622,7 +765,10 @@ mod tests {
             (-r, 0.99 + r),
             (-r, 0.49 + r),
             kind,
-            has_targets,
+            Marks {
+                targets: has_targets,
+                arrows: false,
+            },
             long_side_px,
         )
     }
@@ -662,7 +808,7 @@ mod tests {
             (-0.00707, 0.99707),
             (-0.00707, 0.49707),
             MapKind::Curvature,
-            false,
+            Marks::default(),
             800,
         );
         let (x0, y0) = layout.to_pixel(0.0, 0.49);
@@ -830,6 +976,75 @@ mod tests {
         let image = render_top(&[], 0.01, &[], MapKind::Graspability, 300).unwrap();
         assert_eq!(image.width.max(image.height), 300);
         assert!(count(&image, GRASPABILITY_CLASSES[0].colour) > 0);
+    }
+
+    #[test]
+    fn clustered_rank_labels_do_not_overlap() {
+        // Twenty targets within a few pixels of each other, as on a cluster of holds.
+        let anchors: Vec<(f64, f64)> = (0..20)
+            .map(|i| {
+                (
+                    400.0 + f64::from(i % 5) * 3.0,
+                    300.0 + f64::from(i / 5) * 2.0,
+                )
+            })
+            .collect();
+        let sizes: Vec<(i64, i64)> = (1..=20)
+            .map(|rank: u32| (i64::from(font::text_width(&rank.to_string())), 7))
+            .collect();
+        let area = [0, 0, 1000, 1000];
+        let boxes = place_labels(&anchors, &sizes, 6.0, 2, &area);
+        for (i, a) in boxes.iter().enumerate() {
+            for b in &boxes[i + 1..] {
+                assert!(!boxes_overlap(a, b), "{a:?} overlaps {b:?}");
+            }
+        }
+        // A lone target keeps the place above right of its ring.
+        let lone = place_labels(&[(100.0, 100.0)], &[(5, 7)], 6.0, 2, &area);
+        assert!(lone[0][0] > 100 && lone[0][3] < 100, "{lone:?}");
+        // At the top edge it goes below rather than out of the image.
+        let top = place_labels(&[(100.0, 3.0)], &[(5, 7)], 6.0, 2, &area);
+        assert!(top[0][1] >= 0, "{top:?}");
+        for b in &boxes {
+            assert!(
+                b[0] >= 0 && b[1] >= 0 && b[2] <= 1000 && b[3] <= 1000,
+                "{b:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_legend_explains_the_approach_arrow_when_one_is_drawn() {
+        let target = |approach| TargetMark {
+            rank: 1,
+            terrain: DVec3::new(0.5, 0.25, 0.0),
+            score: 1.0,
+            approach,
+        };
+        let legend_pixels = |approach| {
+            let image = render_top(
+                &ramp(),
+                0.01,
+                &[target(approach)],
+                MapKind::Graspability,
+                800,
+            )
+            .unwrap();
+            // "APPROACH" is narrower than "TARGET RANK": the panel starts at the same column.
+            let layout = ramp_layout(MapKind::Graspability, true, 800);
+            let x0 = (layout.margin * 2 + layout.map_width) as u32;
+            (0..image.height)
+                .flat_map(|y| (x0..image.width).map(move |x| (x, y)))
+                .filter(|&(x, y)| image.pixel(x, y) != Some(BACKGROUND))
+                .count()
+        };
+        // One more legend row (swatch arrow and label) when an arrow is drawn.
+        let with = legend_pixels(Some(DVec3::new(0.6, 0.0, 0.8)));
+        let without = legend_pixels(None);
+        assert!(
+            with > without,
+            "{with} <= {without}: no legend row for the arrow"
+        );
     }
 
     #[test]

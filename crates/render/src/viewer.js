@@ -1,7 +1,7 @@
 // gtd-render viewer: WebGL points in a single draw call, canvas-2D fallback.
 // Test hooks: body.dataset.visiblePoints / #visible-count (points shown at the current
 // threshold), body.dataset.renderer, body.dataset.errors (uncaught), body.dataset.consoleErrors, body.dataset.drawnPixels (?probe).
-// URL options: ?threshold=0.8&mode=height|curvature&renderer=2d&probe
+// URL options: ?threshold=0.8&mode=height|curvature&frame=terrain&renderer=2d&probe
 (function () {
   'use strict';
   var body = document.body;
@@ -436,8 +436,11 @@
       var button = document.createElement('button');
       button.type = 'button';
       button.className = 'target';
+      // Listed in the chosen frame (input, as stdout and targets.csv, or terrain); the view
+      // itself is drawn in the terrain frame.
+      var p = state.listFrame === 'input' && target.input ? target.input : [target.x, target.y, target.z];
       button.textContent = '#' + target.rank + '  G_P ' + target.score.toFixed(3) + '  (' +
-        target.x.toFixed(3) + ', ' + target.y.toFixed(3) + ', ' + target.z.toFixed(3) + ')';
+        p[0].toFixed(3) + ', ' + p[1].toFixed(3) + ', ' + p[2].toFixed(3) + ')';
       button.addEventListener('click', function () {
         state.selected = t;
         state.centre = [target.x - centre0[0], target.y - centre0[1], target.z - centre0[2]];
@@ -456,6 +459,20 @@
   // ---- controls ----
   var initialThreshold = parseFloat(params.get('threshold'));
   if (isFinite(initialThreshold)) slider.value = String(Math.min(1, Math.max(0, initialThreshold)));
+  // The target list's frame: input when the map knows it (default), terrain on request.
+  var frameSel = document.getElementById('target-frame');
+  if (!meta.inputFrame) {
+    frameSel.querySelector('option[value=input]').remove();
+  } else if (params.get('frame') === 'terrain') {
+    frameSel.value = 'terrain';
+  }
+  state.listFrame = frameSel.value;
+  body.dataset.targetFrame = state.listFrame;
+  frameSel.addEventListener('change', function () {
+    state.listFrame = frameSel.value;
+    body.dataset.targetFrame = state.listFrame;
+    buildTargets();
+  });
   var initialMode = params.get('mode');
   if (initialMode === 'height' || initialMode === 'curvature') modeSel.value = initialMode;
   state.threshold = parseFloat(slider.value) || 0;

@@ -3,7 +3,7 @@
 use serde_json::json;
 
 use crate::colour::{CURVATURE_COLOURS, CURVATURE_LABELS, GRASPABILITY_CLASSES, GROUND_COLOUR};
-use crate::{TargetMark, ViewerPoint};
+use crate::{InputFrame, TargetMark, ViewerPoint};
 
 const TEMPLATE: &str = include_str!("viewer.html");
 const SCRIPT: &str = include_str!("viewer.js");
@@ -139,6 +139,31 @@ fn fill(template: &str, value: impl Fn(&str) -> Option<String>) -> String {
 /// ```
 #[must_use]
 pub fn viewer_html(points: &[ViewerPoint], targets: &[TargetMark], title: &str) -> String {
+    viewer_html_in_frame(points, targets, title, None)
+}
+
+/// [`viewer_html`] whose target list gives each target in the input frame too: `input` maps
+/// terrain-frame positions to it. The list shows input-frame coordinates by default (as
+/// `gtd detect` prints them and `targets.csv` holds them), terrain-frame ones when chosen
+/// (`#target-frame`, `?frame=terrain`); the view is drawn in the terrain frame either way.
+/// Without `input` the list is in the terrain frame, and says so.
+///
+/// ```rust
+/// use gtd_render::{viewer_html_in_frame, InputFrame, MapPoint, TargetMark};
+/// use glam::{DMat3, DVec3};
+/// let points = [MapPoint { terrain: DVec3::ZERO, graspability: 1.0, ground: false, curvature_class: 0 }];
+/// let target = TargetMark { rank: 1, terrain: DVec3::ZERO, score: 1.0, approach: None };
+/// let frame = InputFrame { rotation: DMat3::IDENTITY, origin: DVec3::new(10.0, 0.0, 0.0) };
+/// let html = viewer_html_in_frame(&points, &[target], "map", Some(&frame));
+/// assert!(html.contains("\"input\":[10.0,0.0,0.0]"));
+/// ```
+#[must_use]
+pub fn viewer_html_in_frame(
+    points: &[ViewerPoint],
+    targets: &[TargetMark],
+    title: &str,
+    input: Option<&InputFrame>,
+) -> String {
     let kept: Vec<&ViewerPoint> = embeddable(points).collect();
     let mut min = [f64::INFINITY; 3];
     let mut max = [f64::NEG_INFINITY; 3];
@@ -194,6 +219,10 @@ pub fn viewer_html(points: &[ViewerPoint], targets: &[TargetMark], title: &str) 
                 "x": t.terrain.x,
                 "y": t.terrain.y,
                 "z": t.terrain.z,
+                "input": input
+                    .map(|f| f.rotation * t.terrain + f.origin)
+                    .filter(|p| p.is_finite())
+                    .map(|p| [p.x, p.y, p.z]),
                 "score": if t.score.is_finite() { t.score } else { 0.0 },
                 "approach": t.approach.filter(|a| a.is_finite()).map(|a| [a.x, a.y, a.z]),
             }))
@@ -202,6 +231,7 @@ pub fn viewer_html(points: &[ViewerPoint], targets: &[TargetMark], title: &str) 
             .iter()
             .map(|c| json!({ "lower": c.lower, "colour": c.colour, "label": c.label }))
             .collect::<Vec<_>>(),
+        "inputFrame": input.is_some(),
         "groundColour": GROUND_COLOUR,
         "curvatureColours": CURVATURE_COLOURS,
         "curvatureLabels": CURVATURE_LABELS.map(str::to_lowercase),

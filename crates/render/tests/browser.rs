@@ -13,7 +13,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use glam::DVec3;
-use gtd_render::{viewer_html, viewer_visible_count, MapPoint, TargetMark};
+use gtd_render::{
+    viewer_html, viewer_html_in_frame, viewer_visible_count, InputFrame, MapPoint, TargetMark,
+};
 
 const WIDTH: u32 = 1000;
 const HEIGHT: u32 = 700;
@@ -194,6 +196,41 @@ fn viewer_works_in_headless_chromium() {
         );
     }
     assert!(renderers_seen.iter().any(|r| r == "canvas2d"));
+
+    // The target list: input-frame coordinates by default (as stdout and targets.csv), the
+    // terrain frame on request; without an input frame, the terrain frame.
+    let frame = InputFrame {
+        rotation: glam::DMat3::IDENTITY,
+        origin: DVec3::new(10.0, 20.0, 0.0),
+    };
+    let framed = dir.join("framed.html");
+    std::fs::write(
+        &framed,
+        viewer_html_in_frame(&points, &targets, "frames", Some(&frame)),
+    )
+    .unwrap();
+    let framed = format!("file://{}", framed.display());
+    for (url, frame, listed) in [
+        (
+            format!("{framed}?probe"),
+            "input",
+            "(10.000, 20.000, 0.200)",
+        ),
+        (
+            format!("{framed}?frame=terrain&probe"),
+            "terrain",
+            "(0.000, 0.000, 0.200)",
+        ),
+        (format!("{base}?probe"), "terrain", "(0.000, 0.000, 0.200)"),
+    ] {
+        let (dom, _) = load_page(&dir, &url);
+        assert_eq!(
+            body_attribute(&dom, "data-target-frame").as_deref(),
+            Some(frame),
+            "{url}"
+        );
+        assert!(dom.contains(listed), "{url}: no target listed at {listed}");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 

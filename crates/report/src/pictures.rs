@@ -117,7 +117,17 @@ pub fn viewer_html(data: &MapData) -> String {
     } else {
         format!("gtd — {}", data.report.input)
     };
-    gtd_render::viewer_html(&voxel_points(data), &target_marks(data), &title)
+    let frame = &data.report.terrain_frame;
+    let input = gtd_render::InputFrame {
+        rotation: frame.rotation(),
+        origin: glam::DVec3::from_array(frame.origin),
+    };
+    gtd_render::viewer_html_in_frame(
+        &voxel_points(data),
+        &target_marks(data),
+        &title,
+        Some(&input),
+    )
 }
 
 /// The pictures a run asked for: the PNGs when `png_size` is given, the viewer when `html`.
