@@ -325,6 +325,7 @@ pub fn run(a: &DetectArgs, path: &Path) -> Result<(), CliError> {
             read_ms,
             frame: a.frame,
             warnings,
+            tiling: None,
         };
         let data = MapData::new(&pipeline, &d, &info, b.maps && a.export_voxels);
         if let Some(w) = writer.as_mut() {
@@ -388,8 +389,10 @@ pub fn run(a: &DetectArgs, path: &Path) -> Result<(), CliError> {
         );
         let r = &last.report;
         println!(
-            "last message: {} pivots, {} graspable (G_P >= {threshold}), {} targets",
-            r.pivots, r.graspable, r.curvature.targets
+            "last message: {}, {} graspable (G_P >= {threshold}), {}",
+            crate::counted(r.pivots, "pivot"),
+            r.graspable,
+            crate::counted(r.curvature.targets, "target")
         );
         if let Some(out) = &b.mcap_out {
             println!("wrote {}", out.display());

@@ -24,14 +24,15 @@ See docs/METHOD.md, section Method gtd.\n\nExample:\n  gtd detect ../shared/data
 )]
 pub struct DetectArgs {
     /// Input point cloud (.pcd, .ply, .las or .laz) or ROS 2 bag (a folder with metadata.yaml,
-    /// a .mcap or a .db3 file). Omit when using --rig/--depth.
-    #[arg(value_name = "CLOUD|BAG", required_unless_present = "rig")]
+    /// a .mcap or a .db3 file). Omit when using --depth.
+    #[arg(value_name = "CLOUD|BAG", required_unless_present_any = ["rig", "depth"])]
     pub cloud: Option<PathBuf>,
-    /// Camera rig file (TOML) for depth-image input; needs --depth.
+    /// Camera rig file (TOML) for depth-image input (default DIR/rig.toml of --depth, as
+    /// `gtd simulate --rig` writes it); needs --depth.
     #[arg(long, requires = "depth", value_name = "RIG.toml")]
     pub rig: Option<PathBuf>,
-    /// Directory holding one 16-bit PNG per camera of --rig.
-    #[arg(long, requires = "rig", value_name = "DIR")]
+    /// Directory holding one 16-bit PNG per camera of the rig (and, without --rig, rig.toml).
+    #[arg(long, value_name = "DIR")]
     pub depth: Option<PathBuf>,
     /// Parameter preset (thesis Tab. 2-1); see `gtd presets`.
     #[arg(long, value_name = "NAME")]
@@ -209,6 +210,10 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
         c.gripper.preset = g.clone();
         c.gripper.params = None;
     }
+    // Gripper names ignore case (the README writes SCAR-E); the config keeps the canonical one.
+    if let Some(name) = gtd_mask::preset_name(&c.gripper.preset) {
+        c.gripper.preset = name.to_string();
+    }
     if let Some(m) = a.model {
         // `--model` picks the family; the config's `exclude_outside` is kept.
         c.gripper.model = m.with_exclude_outside(c.gripper.model.exclude_outside());
@@ -278,7 +283,7 @@ pub use gtd_report::frame_warning;
 
 /// The input files of a run (no output may overwrite one).
 pub(crate) fn input_files(a: &DetectArgs) -> Vec<PathBuf> {
-    let mut inputs: Vec<PathBuf> = [&a.cloud, &a.rig, &a.config, &a.mask_csv]
+    let mut inputs: Vec<PathBuf> = [&a.cloud, &rig_path(a), &a.config, &a.mask_csv]
         .into_iter()
         .flatten()
         .cloned()
@@ -287,6 +292,16 @@ pub(crate) fn input_files(a: &DetectArgs) -> Vec<PathBuf> {
         inputs.push(dir.clone());
     }
     inputs
+}
+
+/// Name of the rig file `--depth DIR` reads when `--rig` is not given.
+pub const DEFAULT_RIG_FILE: &str = "rig.toml";
+
+/// The rig file of a depth-image run: `--rig`, or `DIR/rig.toml` of `--depth DIR`.
+pub fn rig_path(a: &DetectArgs) -> Option<PathBuf> {
+    a.rig
+        .clone()
+        .or_else(|| a.depth.as_ref().map(|d| d.join(DEFAULT_RIG_FILE)))
 }
 
 /// Runs `gtd detect`.
@@ -312,14 +327,18 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
 
     let read_start = Instant::now();
     let voxel_size = pipeline.config().grid.voxel_size;
-    let (input_label, detection, reader_dropped, read_ms) = match (&a.cloud, &a.rig, &a.depth) {
+    let rig = rig_path(a);
+    let mut tiling = None;
+    let (input_label, detection, reader_dropped, read_ms) = match (&a.cloud, &rig, &a.depth) {
         (Some(path), None, None) if a.tile.is_some() => {
             let tile = a.tile.unwrap_or_default();
             let halo = halo_of(&pipeline, &a.halo)?;
             let max_memory = a.max_memory.as_deref().map(parse_bytes).transpose()?;
-            let det = crate::tiled::run_streamed(
-                &pipeline, path, &limits, tile, halo, max_memory, &progress,
+            let halo_auto = a.halo.trim() == "auto";
+            let (det, plan) = crate::tiled::run_streamed(
+                &pipeline, path, &limits, tile, halo, halo_auto, max_memory, &progress,
             )?;
+            tiling = Some(plan);
             let read_ms = read_start.elapsed().as_secs_f64() * 1e3;
             (path.display().to_string(), det, 0, read_ms)
         }
@@ -342,9 +361,7 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
             )
         }
         (None, Some(_), Some(_)) if a.tile.is_some() => {
-            return Err(CliError::Usage(
-                "--tile needs a CLOUD, not --rig/--depth".into(),
-            ))
+            return Err(CliError::Usage("--tile needs a CLOUD, not --depth".into()))
         }
         (None, Some(rig_path), Some(depth_dir)) => {
             progress.set("reading depth images");
@@ -364,7 +381,7 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
         }
         _ => {
             return Err(CliError::Usage(
-                "give either CLOUD or --rig with --depth, not both".into(),
+                "give either CLOUD or --depth (with its --rig), not both".into(),
             ))
         }
     };
@@ -383,6 +400,7 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
         read_ms,
         frame: a.frame,
         warnings,
+        tiling,
     };
     let data = MapData::new(&pipeline, &detection, &info, a.export_voxels);
     let mut set = data.outputs()?;
@@ -405,7 +423,7 @@ fn print_summary(d: &Detection, p: &Pipeline, reader_dropped: usize, written: &[
     let graspable = d.graspable_count(threshold);
     let [nx, ny, nz] = d.grid.dims();
     println!(
-        "{} points ({} non-finite dropped) -> {} after downsampling; grid {}x{}x{} at {} m; {} pivots, {} graspable (G_P >= {}), {} targets; {:.1} ms",
+        "{} points ({} non-finite dropped) -> {} after downsampling; grid {}x{}x{} at {} m; {}, {} graspable (G_P >= {}), {}; {:.1} ms",
         d.input_points + reader_dropped,
         d.dropped_non_finite + reader_dropped,
         d.downsampled_points,
@@ -413,17 +431,19 @@ fn print_summary(d: &Detection, p: &Pipeline, reader_dropped: usize, written: &[
         ny,
         nz,
         p.config().grid.voxel_size,
-        d.scores.len(),
+        crate::counted(d.scores.len(), "pivot"),
         graspable,
         threshold,
-        d.targets.len(),
+        crate::counted(d.targets.len(), "target"),
         d.total_ms()
     );
     for t in d.targets.iter().take(5) {
         let DVec3 { x, y, z } = t.best_input;
         println!(
-            "  target {}: G_P {:.3} at ({x:.3}, {y:.3}, {z:.3}) [{} voxels]",
-            t.rank, t.score, t.members
+            "  target {}: G_P {:.3} at ({x:.3}, {y:.3}, {z:.3}) [{}]",
+            t.rank,
+            t.score,
+            crate::counted(t.members, "voxel")
         );
     }
     for w in written {

@@ -167,6 +167,15 @@ fn samples_from_map(
     map_path: &Path,
     labels_path: &Path,
 ) -> Result<Vec<Sample>, CliError> {
+    if map_path.is_dir() {
+        return Err(CliError::file(
+            map_path,
+            format!(
+                "a folder; --map takes the map file, e.g. {}",
+                map_path.join("graspability_map.ply").display()
+            ),
+        ));
+    }
     let bytes = gtd_io::read_regular_file(map_path).map_err(CliError::io)?;
     let table = gtd_io::read_ply(&bytes).map_err(|e| CliError::file(map_path, e))?;
     let col = |name: &str| -> Result<&gtd_io::Column, CliError> {

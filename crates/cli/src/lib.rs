@@ -165,5 +165,24 @@ pub fn parse_vec3(s: &str) -> Result<[f64; 3], String> {
     Ok(v)
 }
 
+/// `n` and the noun, plural unless `n` is 1: `counted(1, "target")` is `1 target`.
+pub fn counted(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
 /// A path argument.
 pub type PathArg = PathBuf;
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn counts_are_singular_only_for_one() {
+        assert_eq!(super::counted(1, "target"), "1 target");
+        assert_eq!(super::counted(0, "target"), "0 targets");
+        assert_eq!(super::counted(36, "voxel"), "36 voxels");
+    }
+}

@@ -56,6 +56,7 @@ pub fn run(a: &MaskArgs) -> Result<(), CliError> {
     }
     let params = GripperParams::preset(&a.gripper)
         .map_err(|e| CliError::Usage(format!("--gripper: {e}")))?;
+    let gripper = gtd_mask::preset_name(&a.gripper).unwrap_or(&a.gripper);
     let model = a.model.with_exclude_outside(a.exclude_outside);
     let mask = GripperMask::generate(&params, a.voxel_size, model, a.h_add)
         .map_err(|e| CliError::Input(format!("mask: {e}")))?;
@@ -65,7 +66,7 @@ pub fn run(a: &MaskArgs) -> Result<(), CliError> {
     match a.format {
         MaskFormat::Json => {
             let v = json!({
-                "gripper": a.gripper,
+                "gripper": gripper,
                 "voxel_size": a.voxel_size,
                 "model": model_name,
                 "side": mask.side(),
@@ -84,7 +85,7 @@ pub fn run(a: &MaskArgs) -> Result<(), CliError> {
         MaskFormat::Text => {
             println!(
                 "gripper {} at {} m, model {model_name}: side {} (half {}), height {}, H_add {}, H_cl {}, R_T {}, R_B {} voxels; {} solid",
-                a.gripper,
+                gripper,
                 a.voxel_size,
                 mask.side(),
                 mask.half(),

@@ -41,6 +41,21 @@ const MAP_INPUTS: [&str; 4] = [
     "targets.json",
 ];
 
+/// Refuses a `MAPDIR` that is not a folder, before any lock (which would create it).
+fn check_map_dir(map_dir: &Path) -> Result<(), CliError> {
+    let what = if map_dir.is_dir() {
+        return Ok(());
+    } else if map_dir.exists() {
+        "a file, not a map folder"
+    } else {
+        "no such map folder"
+    };
+    Err(CliError::file(
+        map_dir,
+        format!("{what}: give the folder `gtd detect -o DIR` wrote (report.json, graspability_map.ply, …)"),
+    ))
+}
+
 /// Loads `map_dir` and commits what `make` draws from it into `out_dir`, under the folders'
 /// locks (one lock when they are the same folder).
 fn draw_into(
@@ -48,6 +63,7 @@ fn draw_into(
     out_dir: &Path,
     make: impl FnOnce(&MapData) -> Result<OutputSet, CliError>,
 ) -> Result<(MapData, Vec<PathBuf>), CliError> {
+    check_map_dir(map_dir)?;
     let inputs: Vec<PathBuf> = MAP_INPUTS.iter().map(|n| map_dir.join(n)).collect();
     let input_refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
     let out = OutputDir::lock(out_dir)?;
@@ -91,6 +107,7 @@ pub fn run_view(a: &ViewArgs) -> Result<(), CliError> {
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .map_or_else(|| PathBuf::from("."), PathBuf::from);
+    check_map_dir(&a.map_dir)?;
     // Refused before any lock or read: the viewer would replace one of the maps it shows.
     let inputs: Vec<PathBuf> = MAP_INPUTS.iter().map(|n| a.map_dir.join(n)).collect();
     let input_refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
@@ -102,10 +119,10 @@ pub fn run_view(a: &ViewArgs) -> Result<(), CliError> {
     })?;
     for p in written {
         println!(
-            "wrote {} ({} points, {} targets)",
+            "wrote {} ({}, {})",
             p.display(),
-            data.voxels.len(),
-            data.targets.len()
+            crate::counted(data.voxels.len(), "point"),
+            crate::counted(data.targets.len(), "target")
         );
     }
     Ok(())

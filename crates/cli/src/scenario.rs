@@ -75,10 +75,10 @@ pub fn run_demo(a: &DemoArgs) -> Result<(), CliError> {
     if !a.quiet {
         let threshold = pipeline.config().matching.graspability_threshold;
         println!(
-            "primitive-shape scene (thesis Sec. 4.2.1), preset scenario1: {} points, {} pivots, {} targets, {:.0} ms",
+            "primitive-shape scene (thesis Sec. 4.2.1), preset scenario1: {} points, {}, {}, {:.0} ms",
             cloud.len(),
-            detection.scores.len(),
-            detection.targets.len(),
+            crate::counted(detection.scores.len(), "pivot"),
+            crate::counted(detection.targets.len(), "target"),
             detection.total_ms()
         );
         print!(
@@ -118,7 +118,9 @@ pub struct SimulateArgs {
         allow_hyphen_values = true
     )]
     pub pose: String,
-    /// Output: a .pcd file (sampling), or a directory (with --rig).
+    /// Output: a .pcd or .ply file (sampling; the extension names the format) or a folder
+    /// `DIR/` (sampling writes DIR/cloud.pcd); with --rig, the folder of depth images and
+    /// rig.toml.
     #[arg(short = 'o', long = "output", value_name = "OUT")]
     pub output: PathBuf,
 }
@@ -147,27 +149,95 @@ fn pcd_bytes(points: &[DVec3]) -> Result<Vec<u8>, CliError> {
     Ok(buf)
 }
 
+/// The file format `gtd simulate` writes a sampled cloud in, named by the output's extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CloudFormat {
+    /// `.pcd`: binary PCD, float32 `x y z`.
+    Pcd,
+    /// `.ply`: binary little-endian PLY, float32 `x y z`.
+    Ply,
+}
+
+/// Name of the cloud `gtd simulate` writes into a folder given as `-o DIR/`.
+pub const SIMULATED_CLOUD_NAME: &str = "cloud.pcd";
+
+/// Where `gtd simulate` without `--rig` writes its cloud: `-o DIR/` (a trailing slash) or an
+/// existing folder means `DIR/cloud.pcd`; otherwise the file itself, whose extension (`.pcd` or
+/// `.ply`, any case) names the format. Returns the folder, the file name and the format.
+///
+/// # Errors
+/// A usage error for any other extension (the file would not be what its name says).
+pub fn cloud_output(output: &std::path::Path) -> Result<(PathBuf, String, CloudFormat), CliError> {
+    let text = output.as_os_str().to_string_lossy();
+    if text.ends_with('/') || text.ends_with(std::path::MAIN_SEPARATOR) || output.is_dir() {
+        return Ok((
+            output.to_path_buf(),
+            SIMULATED_CLOUD_NAME.to_string(),
+            CloudFormat::Pcd,
+        ));
+    }
+    let name = output
+        .file_name()
+        .and_then(|n| n.to_str())
+        .ok_or_else(|| CliError::Usage(format!("-o {}: not a file name", output.display())))?
+        .to_string();
+    let extension = output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let format = match extension.as_deref() {
+        Some("pcd") => CloudFormat::Pcd,
+        Some("ply") => CloudFormat::Ply,
+        _ => {
+            return Err(CliError::Usage(format!(
+                "-o {}: simulate writes a .pcd or .ply file (the extension names the format), \
+                 or into a folder given with a trailing slash (DIR/ gets {SIMULATED_CLOUD_NAME}); \
+                 with --rig, a folder of depth images",
+                output.display()
+            )))
+        }
+    };
+    let dir = output
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .map_or_else(|| PathBuf::from("."), PathBuf::from);
+    Ok((dir, name, format))
+}
+
+fn cloud_bytes(points: &[DVec3], format: CloudFormat) -> Result<Vec<u8>, CliError> {
+    match format {
+        CloudFormat::Pcd => pcd_bytes(points),
+        CloudFormat::Ply => {
+            // float32 like the PCD, so both files hold the same points.
+            let axis =
+                |f: fn(&DVec3) -> f64| -> Vec<f32> { points.iter().map(|p| f(p) as f32).collect() };
+            let table = gtd_io::PlyTable {
+                columns: vec![
+                    gtd_io::Column::f32("x", axis(|p| p.x)),
+                    gtd_io::Column::f32("y", axis(|p| p.y)),
+                    gtd_io::Column::f32("z", axis(|p| p.z)),
+                ],
+                comments: vec!["gtd simulate".into()],
+            };
+            let mut buf = Vec::new();
+            gtd_io::write_ply(&mut buf, &table, gtd_io::PlyFormat::BinaryLittleEndian)
+                .map_err(|e| CliError::Input(format!("encoding PLY: {e}")))?;
+            Ok(buf)
+        }
+    }
+}
+
 /// Runs `gtd simulate`.
 pub fn run_simulate(a: &SimulateArgs) -> Result<(), CliError> {
     let scene = Scene::by_name(&a.scene).map_err(|e| CliError::Usage(format!("--scene: {e}")))?;
     match &a.rig {
         None => {
+            let (dir, name, format) = cloud_output(&a.output)?;
             let cloud = scene
                 .sample_surface(a.density, a.noise, a.seed)
                 .map_err(|e| CliError::Usage(e.to_string()))?;
-            let name = a
-                .output
-                .file_name()
-                .and_then(|n| n.to_str())
-                .unwrap_or("cloud.pcd")
-                .to_string();
-            let dir = a
-                .output
-                .parent()
-                .filter(|p| !p.as_os_str().is_empty())
-                .map_or_else(|| PathBuf::from("."), PathBuf::from);
             let mut set = OutputSet::default();
-            set.add(name, pcd_bytes(&cloud)?);
+            set.add(name, cloud_bytes(&cloud, format)?);
             let written = OutputDir::lock(&dir)?.commit(&set, CommitMode::Add, &[])?;
             println!(
                 "sampled {} points of scene `{}`; wrote {}",
@@ -181,7 +251,7 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<(), CliError> {
             );
         }
         Some(rig_name) => {
-            if rig_name != "scar-e" {
+            if !rig_name.eq_ignore_ascii_case("scar-e") {
                 return Err(CliError::Usage(format!(
                     "--rig: unknown rig `{rig_name}` (known: scar-e)"
                 )));
@@ -220,6 +290,7 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<(), CliError> {
             for w in written {
                 println!("wrote {}", w.display());
             }
+            println!("detect with: gtd detect --depth {}", a.output.display());
         }
     }
     Ok(())

@@ -8,6 +8,7 @@
 use std::path::Path;
 
 use gtd_pipeline::{Detection, Pipeline, TilePlan};
+use gtd_report::TilingReport;
 use gtd_tiles::TilesError;
 
 use crate::CliError;
@@ -23,16 +24,20 @@ impl From<TilesError> for CliError {
     }
 }
 
-/// The whole streamed tiled run of `path`.
+/// The whole streamed tiled run of `path`, and its tiling for report.json (`halo_auto`: the
+/// halo was derived from the config).
+#[allow(clippy::too_many_arguments)]
 pub fn run_streamed(
     pipeline: &Pipeline,
     path: &Path,
     limits: &gtd_io::ReadLimits,
     tile: f64,
     halo: f64,
+    halo_auto: bool,
     max_memory: Option<u64>,
     progress: &crate::progress::Progress,
-) -> Result<Detection, CliError> {
+) -> Result<(Detection, TilingReport), CliError> {
+    let voxel_size = pipeline.config().grid.voxel_size;
     if gtd_io::is_copc(path).map_err(CliError::io)? {
         let mut stream = gtd_io::CopcStream::open(path, limits).map_err(CliError::io)?;
         progress.set("terrain frame (pass 1/2, COPC)");
@@ -47,7 +52,8 @@ pub fn run_streamed(
                 progress.set(&format!("tile {i}/{n} (COPC octree)"));
             })?;
         progress.set("stitching");
-        return Ok(pipeline.stitch(&ctx, results)?);
+        let tiling = TilingReport::new(&plan, voxel_size, halo_auto);
+        return Ok((pipeline.stitch(&ctx, results)?, tiling));
     }
     let mut source = gtd_io::open_point_source(path, limits).map_err(CliError::io)?;
     progress.set("terrain frame (pass 1/3)");
@@ -61,5 +67,6 @@ pub fn run_streamed(
         progress.set(&format!("tile {i}/{n}"));
     })?;
     progress.set("stitching");
-    Ok(pipeline.stitch(&ctx, results)?)
+    let tiling = TilingReport::new(&plan, voxel_size, halo_auto);
+    Ok((pipeline.stitch(&ctx, results)?, tiling))
 }

@@ -104,6 +104,24 @@ fn tiled_outputs_do_not_depend_on_the_tile_size() {
     assert!(targets.lines().count() > 3, "{targets}");
     let report = std::fs::read_to_string(small.join("report.json")).unwrap();
     assert!(report.contains("local ground surface"));
+    // report.json records how the run was tiled (the tile rounded to whole 0.02 m voxels).
+    let tiling = |out: &Path| -> serde_json::Value {
+        let text = std::fs::read_to_string(out.join("report.json")).unwrap();
+        serde_json::from_str::<serde_json::Value>(&text).unwrap()["tiling"].clone()
+    };
+    let (t_small, t_large) = (tiling(&small), tiling(&large));
+    assert_eq!(t_small["tile_voxels"], 75, "{t_small}");
+    assert!(
+        (t_small["tile"].as_f64().unwrap() - 1.5).abs() < 1e-9,
+        "{t_small}"
+    );
+    assert_eq!(t_small["halo_auto"], true);
+    assert!(t_small["halo_voxels"].as_i64().unwrap() > 0, "{t_small}");
+    assert_eq!(t_small["halo"], t_large["halo"]);
+    assert!(
+        t_small["tiles"].as_u64().unwrap() > t_large["tiles"].as_u64().unwrap(),
+        "{t_small} {t_large}"
+    );
 
     // A tile that cannot fit is refused before any output is written.
     let refused = d.join("refused");

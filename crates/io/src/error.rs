@@ -106,7 +106,7 @@ pub enum IoError {
     },
     /// The path is not a regular file (a FIFO, device, socket or directory): refused before
     /// opening, since reading one may block forever or never end.
-    #[error("not a regular file ({kind}): give a cloud, image or config file")]
+    #[error("not a regular file ({kind}): a file is needed here")]
     NotRegularFile {
         /// What the path is (`FIFO`, `character device`, `directory`, …).
         kind: String,

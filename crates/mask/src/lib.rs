@@ -73,7 +73,7 @@ mod voxel_list;
 pub use dims::{dimensions, MaskDimensions, MAX_HEIGHT, MAX_MASK_CELLS, MAX_SIDE};
 pub use grid::GripperMask;
 pub use model::{MaskModel, MODEL_NAMES};
-pub use params::{GripperParams, PRESET_NAMES};
+pub use params::{preset_name, GripperParams, PRESET_NAMES};
 pub use voxel_list::{DepthAxis, VoxelCsvOptions};
 
 /// Errors of mask construction; each names the parameter or field at fault.

@@ -5,6 +5,15 @@ use crate::MaskError;
 /// The names [`GripperParams::preset`] accepts, in the order the presets are documented.
 pub const PRESET_NAMES: [&str; 3] = ["scar-e", "hubrobo", "limbero"];
 
+/// The canonical (lower-case) spelling of a gripper preset name given in any ASCII case:
+/// `preset_name("SCAR-E") == Some("scar-e")`; `None` for a name that is no preset.
+pub fn preset_name(name: &str) -> Option<&'static str> {
+    PRESET_NAMES
+        .iter()
+        .copied()
+        .find(|known| known.eq_ignore_ascii_case(name.trim()))
+}
+
 /// Geometry of an axisymmetric spine gripper, as a robot builder measures it: lengths in
 /// millimetres, angles in degrees (thesis Fig. 3-10 and Tab. 3-2; the symbol of each field is
 /// the thesis's). Converted to voxels once, by [`crate::dimensions`].
@@ -114,11 +123,14 @@ impl GripperParams {
     ///
     /// # Errors
     /// [`MaskError::UnknownPreset`], listing the valid names, for any other name.
+    ///
+    /// Names are matched ignoring ASCII case (`SCAR-E`, as the robot is written, is `scar-e`);
+    /// [`preset_name`] gives the canonical spelling.
     pub fn preset(name: &str) -> Result<Self, MaskError> {
-        match name {
-            "scar-e" => Ok(Self::scar_e()),
-            "hubrobo" => Ok(Self::hubrobo()),
-            "limbero" => Ok(Self::limbero()),
+        match preset_name(name) {
+            Some("scar-e") => Ok(Self::scar_e()),
+            Some("hubrobo") => Ok(Self::hubrobo()),
+            Some("limbero") => Ok(Self::limbero()),
             _ => Err(MaskError::UnknownPreset {
                 name: name.to_owned(),
                 valid: PRESET_NAMES.join(", "),
@@ -219,6 +231,19 @@ mod tests {
             GripperParams::preset("limbero").unwrap(),
             GripperParams::limbero()
         );
+    }
+
+    #[test]
+    fn preset_names_ignore_ascii_case() {
+        for name in ["SCAR-E", "Scar-E", "HubRobo", "LIMBERO"] {
+            let canonical = preset_name(name).unwrap();
+            assert_eq!(canonical, name.to_ascii_lowercase());
+            assert_eq!(
+                GripperParams::preset(name).unwrap(),
+                GripperParams::preset(canonical).unwrap()
+            );
+        }
+        assert_eq!(preset_name("scare"), None);
     }
 
     #[test]

@@ -70,11 +70,20 @@ pub enum ReportError {
         message: String,
     },
     /// A map folder file that cannot be read at all.
-    #[error("{}: {source}", path.display())]
+    #[error("{}", read_message(path, source))]
     Read {
         /// The file.
         path: PathBuf,
         /// The reader's error.
         source: gtd_io::IoError,
     },
+}
+
+/// `path: error`, without naming the file twice when the reader's error already does.
+fn read_message(path: &std::path::Path, source: &gtd_io::IoError) -> String {
+    if source.path().is_some() {
+        source.to_string()
+    } else {
+        format!("{}: {source}", path.display())
+    }
 }

@@ -66,5 +66,5 @@ pub use output::{Artifact, CommitMode, OutputDir, OutputSet};
 pub use precision::{check_f32_precision, PrecisionError};
 pub use report::{
     frame_warning, CurvatureReport, FrameReport, GridReport, MapFrame, MaskReport, PointCounts,
-    Report, RotationColumns, RunInfo,
+    Report, RotationColumns, RunInfo, TilingReport,
 };

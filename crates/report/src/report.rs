@@ -197,6 +197,38 @@ pub struct CurvatureReport {
     pub targets: usize,
 }
 
+/// How a run was cut into tiles (`gtd detect --tile`, `gtd.tiles.detect`; docs/METHOD.md
+/// "Tiles"). `report.json`'s `tiling` is `null` for an untiled run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TilingReport {
+    /// Tile side \[m\]: the requested side rounded to whole voxels.
+    pub tile: f64,
+    /// Tile side in voxels.
+    pub tile_voxels: i64,
+    /// Halo around each tile \[m\] (whole voxels).
+    pub halo: f64,
+    /// Halo in voxels.
+    pub halo_voxels: i64,
+    /// Whether the halo was derived from the config (`auto`) rather than given.
+    pub halo_auto: bool,
+    /// Tiles that meet the map's extent (each ran on its own).
+    pub tiles: usize,
+}
+
+impl TilingReport {
+    /// The tiling of `plan` at `voxel_size`; `halo_auto` when the halo was derived.
+    pub fn new(plan: &gtd_pipeline::TilePlan, voxel_size: f64, halo_auto: bool) -> Self {
+        TilingReport {
+            tile: plan.side as f64 * voxel_size,
+            tile_voxels: plan.side,
+            halo: plan.halo as f64 * voxel_size,
+            halo_voxels: plan.halo,
+            halo_auto,
+            tiles: plan.tiles.len(),
+        }
+    }
+}
+
 /// What the caller knows about the run besides the detection.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct RunInfo {
@@ -212,6 +244,8 @@ pub struct RunInfo {
     pub frame: MapFrame,
     /// Warnings to carry in the report (also printed by the CLI).
     pub warnings: Vec<String>,
+    /// The tiling, for a tiled run.
+    pub tiling: Option<TilingReport>,
 }
 
 /// `report.json`.
@@ -259,6 +293,9 @@ pub struct Report {
     /// Warnings about the input (e.g. coordinate precision).
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// How the run was tiled; `null` when it was not.
+    #[serde(default)]
+    pub tiling: Option<TilingReport>,
     /// The effective configuration (preset plus every override).
     pub config: Config,
     /// Wall times \[ms\]: `read_input`, each stage, `total_stages`.
@@ -372,6 +409,7 @@ impl Report {
             },
             map_frame: info.frame,
             warnings: info.warnings.clone(),
+            tiling: info.tiling.clone(),
             config: c.clone(),
             times_ms: times,
         }
