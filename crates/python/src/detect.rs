@@ -4,7 +4,7 @@ use glam::DVec3;
 use gtd_pipeline::{Config, Pipeline};
 use gtd_report::{MapFrame, Report, RunInfo};
 use numpy::PyArray2;
-use pyo3::exceptions::PyOSError;
+use pyo3::exceptions::{PyFileNotFoundError, PyOSError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use serde_json::Value;
@@ -91,6 +91,8 @@ pub(crate) fn build_config(
                 serde_json::to_value(p.get().0).map_err(value_error)?,
             ));
         } else if let Ok(name) = g.extract::<String>() {
+            // Any case, as the CLI's --gripper (`SCAR-E`); the config keeps the canonical name.
+            let name = gtd_mask::preset_name(&name).map_or(name, str::to_string);
             list.push(("gripper.preset".into(), Value::String(name)));
             list.push(("gripper.params".into(), Value::Null));
         } else {
@@ -387,19 +389,23 @@ pub(crate) fn read_cloud<'py>(
     py: Python<'py>,
     path: std::path::PathBuf,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let cloud = py.detach(|| gtd_io::read_cloud_file(&path)).map_err(|e| {
-        if is_os_error(&e) {
-            PyOSError::new_err(e.to_string())
-        } else {
-            value_error(e)
-        }
-    })?;
+    let cloud = py
+        .detach(|| gtd_io::read_cloud_file(&path))
+        .map_err(|e| match e.root() {
+            // A missing file is Python's FileNotFoundError (an OSError), as `open` raises.
+            gtd_io::IoError::Io(io) if io.kind() == std::io::ErrorKind::NotFound => {
+                PyFileNotFoundError::new_err(e.to_string())
+            }
+            _ if is_os_error(&e) => PyOSError::new_err(e.to_string()),
+            _ => value_error(e),
+        })?;
     points_array(py, &cloud.points)
 }
 
 fn is_os_error(e: &gtd_io::IoError) -> bool {
     match e {
-        gtd_io::IoError::Io(_) => true,
+        // A directory, FIFO or device where a file is expected: as `open` would, an OSError.
+        gtd_io::IoError::Io(_) | gtd_io::IoError::NotRegularFile { .. } => true,
         gtd_io::IoError::WithPath { source, .. } => is_os_error(source),
         _ => false,
     }

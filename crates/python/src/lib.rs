@@ -55,8 +55,8 @@
 //!   on different clouds run in parallel, and the stages use rayon inside as in Rust.
 //! - **Errors** are `ValueError` carrying the message the CLI prints after `gtd: error:`
 //!   (`parameter `grid.voxel_size`: must be a positive length in metres, got -1`);
-//!   `read_cloud` raises `OSError` when the file cannot be read and `ValueError` when its content
-//!   is not a cloud.
+//!   `read_cloud` raises `OSError` when the file cannot be read (`FileNotFoundError` when it does
+//!   not exist, as `open` does) and `ValueError` when its content is not a cloud.
 //! - **The report** is built by gtd-report's `Report`, as the CLI builds it, so it is the CLI's `report.json`
 //!   (with `input` naming the array instead of a file).
 //!

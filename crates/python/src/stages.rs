@@ -262,7 +262,7 @@ impl VoxelGrid {
             [nx, ny, nz],
             cell_budget,
         )
-        .map_err(|e| value_error(format!("voxel grid: {e}")))?;
+        .map_err(|e| value_error(format!("VoxelGrid.from_occupancy: {e}")))?;
         for ((i, j, k), &v) in view.indexed_iter() {
             if v {
                 grid.set(i, j, k, true).map_err(value_error)?;
@@ -337,7 +337,7 @@ pub(crate) fn voxelize(
     with_points(points, "points", |p| {
         py.detach(|| gtd_voxel::VoxelGrid::from_points(p, voxel_size, cell_budget))
             .map(VoxelGrid)
-            .map_err(|e| value_error(format!("voxel grid: {e}")))
+            .map_err(|e| value_error(format!("voxelize: {e}")))
     })
 }
 

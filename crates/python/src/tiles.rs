@@ -44,6 +44,8 @@ pub struct TiledMap {
     job: TileJob,
     job_bytes: Vec<u8>,
     out: Option<OutputDir>,
+    /// The tiling as report.json records it (the CLI's `--tile` writes the same).
+    tiling: gtd_report::TilingReport,
 }
 
 /// Opens `path` for a tiled run: locks `out` (refusing an output over the input), streams the
@@ -80,6 +82,7 @@ pub(crate) fn _tiles_open(
             gtd_io::open_point_source(&path, &limits).map_err(|e| tiles_error(e.into()))?;
         let (ctx, digest) =
             gtd_tiles::stream_context(&pipeline, source.as_mut()).map_err(tiles_error)?;
+        let halo_auto = halo.is_none();
         let halo = halo.unwrap_or_else(|| pipeline.auto_halo());
         let plan = TilePlan::new(&ctx, tile, halo)
             .map_err(|e| PyValueError::new_err(format!("tile/halo: {e}")))?;
@@ -88,6 +91,8 @@ pub(crate) fn _tiles_open(
         }
         let job = TileJob::new(pipeline.config().clone(), &ctx, tile, halo, digest);
         let job_bytes = job.encode().map_err(tiles_error)?;
+        let tiling =
+            gtd_report::TilingReport::new(&plan, pipeline.config().grid.voxel_size, halo_auto);
         Ok(TiledMap {
             path,
             limits,
@@ -97,6 +102,7 @@ pub(crate) fn _tiles_open(
             job,
             job_bytes,
             out: Some(dir),
+            tiling,
         })
     })
 }
@@ -213,6 +219,7 @@ impl TiledMap {
                 read_ms,
                 frame,
                 warnings: gtd_report::frame_warning(&detection).into_iter().collect(),
+                tiling: Some(self.tiling.clone()),
             };
             let data = MapData::new(&self.pipeline, &detection, &info, export_voxels);
             let mut set = data.outputs().map_err(report_error)?;

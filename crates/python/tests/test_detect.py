@@ -144,3 +144,10 @@ def test_config_reports_the_effective_parameters():
     assert gtd.config("scenario1")["grid"]["voxel_size"] == 0.005
     assert set(gtd.PRESETS) >= {"scenario1", "scenario4-prescan"}
     assert gtd.GRIPPER_PRESETS == ["scar-e", "hubrobo", "limbero"]
+
+
+def test_gripper_names_ignore_case():
+    # As the CLI's --gripper: the README writes SCAR-E; the config keeps the canonical name.
+    assert gtd.config("scenario1", gripper="SCAR-E")["gripper"]["preset"] == "scar-e"
+    assert gtd.config("scenario1", gripper="HubRobo") == gtd.config("scenario1", gripper="hubrobo")
+    assert gtd.GripperParams.preset("LIMBERO") == gtd.GripperParams.preset("limbero")

@@ -68,8 +68,11 @@ def test_bad_files_have_the_cli_message(cli, tmp_path):
     with pytest.raises(ValueError) as e:
         gtd.read_cloud(bad)
     assert str(e.value) == message
-    with pytest.raises(OSError):
+    # Unreadable files are OSError, as documented; a missing one FileNotFoundError, as `open`.
+    with pytest.raises(FileNotFoundError):
         gtd.read_cloud(tmp_path / "missing.pcd")
+    with pytest.raises(OSError):
+        gtd.read_cloud(tmp_path)  # a directory
 
 
 @pytest.mark.parametrize(
@@ -108,10 +111,14 @@ def test_bad_keys_and_values_raise_value_error():
 def test_stage_functions_raise_value_error():
     with pytest.raises(ValueError, match=r"plane fit: points: a plane needs at least 3 points, got 2"):
         gtd.fit_plane(np.zeros((2, 3)))
-    with pytest.raises(ValueError, match=r"voxel grid: "):
+    # Each message starts with the function that failed, said once ("voxelize: voxel grid of …").
+    with pytest.raises(ValueError, match=r"^voxelize: voxel_size must be finite and > 0"):
         gtd.voxelize(small_cloud(), 0.0)
-    with pytest.raises(ValueError, match=r"voxel grid: .*budget"):
+    with pytest.raises(ValueError, match=r"^voxelize: voxel grid of .*budget") as e:
         gtd.voxelize(small_cloud(), 1e-4, cell_budget=1000)
+    assert "voxel grid: voxel grid" not in str(e.value)
+    with pytest.raises(ValueError, match=r"^VoxelGrid.from_occupancy: voxel_size"):
+        gtd.VoxelGrid.from_occupancy(np.zeros((2, 2, 2), dtype=bool), (0.0, 0.0, 0.0), -1.0)
     with pytest.raises(ValueError, match=r"mask: invalid voxel size"):
         gtd.gripper_mask("scar-e", -0.01)
     with pytest.raises(ValueError, match=r"gripper: unknown gripper preset `octopus`"):

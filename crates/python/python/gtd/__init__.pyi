@@ -188,8 +188,8 @@ def config(
 
 def read_cloud(path: Union[str, PathLike[str]]) -> npt.NDArray[np.float64]:
     """Reads a ``.pcd`` (ascii, binary, binary_compressed) or ``.ply`` cloud as an (N, 3)
-    float64 array; non-finite points are dropped. ``OSError`` if the file cannot be read,
-    ``ValueError`` if it is not a valid cloud."""
+    float64 array; non-finite points are dropped. ``OSError`` if the file cannot be read
+    (``FileNotFoundError`` if it does not exist), ``ValueError`` if it is not a valid cloud."""
 
 class Plane:
     """Least-squares regression plane (Eq. 2-14, 2-15)."""
