@@ -14,9 +14,13 @@
 //! - `quality [--scenes N] [--write]` — the labelled quality benchmark of both methods
 //!   (docs/QUALITY.md); fails when method `gtd` misses its goals.
 //! - `ros2` — `gtd node` against Eclipse Cyclone DDS (Python `cyclonedds`) on loopback.
+//! - `docs [--write]` — the README's console examples run and compared with what the build
+//!   prints (wall times ignored), its pictures compared with what the examples write, its `sh`
+//!   lines' `gtd` commands parsed; `--write` brings them up to date.
 
 mod bench;
 mod copc;
+mod docs;
 mod fixtures;
 mod fuzz;
 mod quality;
@@ -38,6 +42,7 @@ fn main() -> ExitCode {
         Some("tiles") => tiles::run(&args[1..]),
         Some("copc") => copc::run(&args[1..]),
         Some("ros2") => ros2::run(&args[1..]),
+        Some("docs") => docs::run(&args[1..]),
         Some(other) => Err(format!("unknown task `{other}`\n{USAGE}")),
         None => Err(USAGE.to_string()),
     };
@@ -50,7 +55,7 @@ fn main() -> ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--write] | tiles [--points N] [--tile M] | copc [--keep DIR] | ros2>";
+const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--write] | tiles [--points N] [--tile M] | copc [--keep DIR] | ros2 | docs [--write]>";
 
 /// The workspace root (parent of this crate's directory).
 pub fn workspace_root() -> PathBuf {
