@@ -188,8 +188,23 @@ fn halo_of(pipeline: &Pipeline, text: &str) -> Result<f64, CliError> {
 }
 
 /// The config before command-line options: `--preset` (or the config file's `preset` key),
-/// then the config file's keys; the defaults when neither is given.
+/// then the config file's keys; the defaults when neither is given. A gripper preset name in
+/// any case (`SCAR-E`) becomes the canonical one.
 pub fn base_config(config: Option<&Path>, preset: Option<&str>) -> Result<Config, CliError> {
+    let mut c = base_config_as_written(config, preset)?;
+    canonical_gripper_name(&mut c);
+    Ok(c)
+}
+
+/// Gripper names ignore case (the README writes SCAR-E); the config keeps the canonical one, so
+/// everything keyed by the name (per-gripper defaults) sees it.
+fn canonical_gripper_name(c: &mut Config) {
+    if let Some(name) = gtd_mask::preset_name(&c.gripper.preset) {
+        c.gripper.preset = name.to_string();
+    }
+}
+
+fn base_config_as_written(config: Option<&Path>, preset: Option<&str>) -> Result<Config, CliError> {
     match (config, preset) {
         (Some(path), preset) => {
             let text = gtd_io::read_regular_text(path).map_err(CliError::io)?;
@@ -210,10 +225,7 @@ pub fn effective_config(a: &DetectArgs) -> Result<Config, CliError> {
         c.gripper.preset = g.clone();
         c.gripper.params = None;
     }
-    // Gripper names ignore case (the README writes SCAR-E); the config keeps the canonical one.
-    if let Some(name) = gtd_mask::preset_name(&c.gripper.preset) {
-        c.gripper.preset = name.to_string();
-    }
+    canonical_gripper_name(&mut c);
     if let Some(m) = a.model {
         // `--model` picks the family; the config's `exclude_outside` is kept.
         c.gripper.model = m.with_exclude_outside(c.gripper.model.exclude_outside());

@@ -166,6 +166,23 @@ fn gripper_names_ignore_case() {
         json(&out.join("report.json"))["config"]["gripper"]["preset"],
         "scar-e"
     );
+    // In a config file too (the per-gripper defaults are keyed by the canonical name).
+    let config = d.join("hubrobo.toml");
+    std::fs::write(&config, "[gripper]\npreset = \"HubRobo\"\n").unwrap();
+    let from_file = d.join("from-file");
+    ok(&[
+        "detect",
+        s(&cloud),
+        "--config",
+        s(&config),
+        "-q",
+        "-o",
+        s(&from_file),
+    ]);
+    assert_eq!(
+        json(&from_file.join("report.json"))["config"]["gripper"]["preset"],
+        "hubrobo"
+    );
     let mask = |name: &str| -> Value {
         let o = ok(&[
             "mask",
