@@ -296,12 +296,7 @@ pub fn cluster_targets(
         .into_iter()
         .filter_map(|locals| make_target(&locals, &members, &member_positions, scores))
         .collect();
-    targets.sort_by(|a, b| {
-        b.score
-            .total_cmp(&a.score)
-            .then(b.members.cmp(&a.members))
-            .then(a.best_index.cmp(&b.best_index))
-    });
+    sort_best_first(&mut targets);
     Ok(targets)
 }
 
@@ -419,13 +414,18 @@ pub fn split_at_peaks(
             }
         }
     }
-    out.sort_by(|a, b| {
+    sort_best_first(&mut out);
+    Ok(out)
+}
+
+/// Best first: score descending, then member count descending, then best index ascending.
+fn sort_best_first(targets: &mut [Target]) {
+    targets.sort_by(|a, b| {
         b.score
             .total_cmp(&a.score)
             .then(b.members.cmp(&a.members))
             .then(a.best_index.cmp(&b.best_index))
     });
-    Ok(out)
 }
 
 /// Cells per axis beyond which the grid keys could lose integer exactness (or the tolerance is
