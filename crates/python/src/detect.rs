@@ -107,7 +107,10 @@ pub(crate) fn build_config(
             // and the gripper's own settings (voxel size, TSV, H_add) where it is not the preset's.
             let name = gtd_mask::preset_name(&name).map_or(name, str::to_string);
             base.select_gripper(&name, is_explicit);
-            list.push(("gripper.preset".into(), Value::String(base.gripper.preset.clone())));
+            list.push((
+                "gripper.preset".into(),
+                Value::String(base.gripper.preset.clone()),
+            ));
             list.push(("gripper.params".into(), Value::Null));
         } else {
             return Err(value_error(
