@@ -51,7 +51,9 @@ def assert_same_as_cli(det, out_dir):
 
     report = det.report
     cli_report = json.loads((out_dir / "report.json").read_text())
-    for key in ["input", "times_ms"]:
+    # config_sources names the interface that set a value (`flag --voxel-size` against a
+    # keyword), so it differs by design; every effective value is in `config`, compared.
+    for key in ["input", "times_ms", "config_sources"]:
         report.pop(key)
         cli_report.pop(key)
     assert report == cli_report

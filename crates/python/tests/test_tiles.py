@@ -68,6 +68,8 @@ def assert_same_outputs(ours, cli_out):
     b = json.loads((cli_out / "report.json").read_text())
     assert set(a["times_ms"]) == set(b["times_ms"])
     a.pop("times_ms"), b.pop("times_ms")
+    # Where values came from names the interface (CLI flag or keyword); `config` is compared.
+    a.pop("config_sources", None), b.pop("config_sources", None)
     assert a == b
     names = {p.name for p in ours.iterdir() if p.name != ".gtd-tiles"}
     assert names == {p.name for p in cli_out.iterdir()}
