@@ -21,6 +21,8 @@ pub struct RealCloud {
     pub gripper: &'static str,
     /// Labels in `fixtures/labels/`.
     pub labels: &'static str,
+    /// Stem of its pictures in `docs/quality/` (`STEM-thesis.png`, `STEM-gtd.png`).
+    pub picture: &'static str,
     /// Distance within which a target is at a labelled top; `None`: holds only.
     pub top_distance: Option<f64>,
     /// Whether the goals on targets at a top (≥ 0.9, ≥ [`GOAL_HUBROBO_TOPS`] tops) apply.
@@ -37,6 +39,7 @@ pub const CLOUDS: [RealCloud; 3] = [
         file: "leaning_bouldering_holds.pcd",
         gripper: "hubrobo",
         labels: "leaning_bouldering_holds.csv",
+        picture: "holds",
         top_distance: Some(0.02),
         top_goals: true,
         precision_goal: true,
@@ -45,6 +48,7 @@ pub const CLOUDS: [RealCloud; 3] = [
         file: "limbero_testfield_quarter.pcd",
         gripper: "limbero",
         labels: "limbero_testfield_quarter.csv",
+        picture: "limbero",
         top_distance: Some(0.04),
         top_goals: false,
         precision_goal: true,
@@ -53,6 +57,7 @@ pub const CLOUDS: [RealCloud; 3] = [
         file: "artificial_rocks.pcd",
         gripper: "scar-e",
         labels: "artificial_rocks.csv",
+        picture: "rocks",
         top_distance: None,
         top_goals: false,
         precision_goal: false,
@@ -217,14 +222,11 @@ pub fn run(data: &Path, labels_dir: &Path) -> Result<RealReport, String> {
         let holds = read_labels(&labels_dir.join(cloud.labels))?;
         let (thesis, d_thesis) = evaluate(&points, cloud, &holds, Method::Thesis)?;
         let (gtd, d_gtd) = evaluate(&points, cloud, &holds, Method::Gtd)?;
-        let stem = cloud.labels.split('_').next().unwrap_or("cloud");
-        let stem = match stem {
-            "leaning" => "holds",
-            "limbero" => "limbero",
-            _ => "rocks",
-        };
         for (name, d) in [("thesis", &d_thesis), ("gtd", &d_gtd)] {
-            pictures.push((format!("{stem}-{name}.png"), crate::quality::picture(d)?));
+            pictures.push((
+                format!("{}-{name}.png", cloud.picture),
+                crate::quality::picture(d)?,
+            ));
         }
         for (name, m) in [("thesis", &thesis), ("gtd", &gtd)] {
             let tops = match cloud.top_distance {

@@ -226,8 +226,7 @@ pub fn run(a: &DetectArgs, path: &Path) -> Result<(), CliError> {
             "--png, --html and --export-voxels belong to the map files of a bag's last message: add --maps".into(),
         ));
     }
-    let pipeline: Pipeline = crate::detect::build_pipeline(a)?;
-    let sources = crate::detect::effective_config_with_sources(a)?.1;
+    let (pipeline, sources): (Pipeline, _) = crate::detect::build_pipeline(a)?;
     let threshold = pipeline.config().matching.graspability_threshold;
     let voxel_size = pipeline.config().grid.voxel_size;
     let bag = Bag::open(path)?;

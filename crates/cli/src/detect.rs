@@ -376,15 +376,15 @@ pub fn effective_config_with_sources(a: &DetectArgs) -> Result<(Config, ConfigSo
     Ok((c, sources))
 }
 
-/// The pipeline of the effective config, with the `--mask-csv` mask if given; checks
-/// `--png-size` when `--png` is on.
-pub fn build_pipeline(a: &DetectArgs) -> Result<Pipeline, CliError> {
-    let config = effective_config(a)?;
+/// The pipeline of the effective config, with the `--mask-csv` mask if given, and where its
+/// per-gripper settings came from; checks `--png-size` when `--png` is on.
+pub fn build_pipeline(a: &DetectArgs) -> Result<(Pipeline, ConfigSources), CliError> {
+    let (config, sources) = effective_config_with_sources(a)?;
     if a.png {
         gtd_report::pictures::check_png_size(a.png_size)
             .map_err(|e| CliError::Usage(format!("--png-size: {e}")))?;
     }
-    Ok(match &a.mask_csv {
+    let pipeline = match &a.mask_csv {
         Some(path) => {
             let text = gtd_io::read_regular_text(path).map_err(CliError::io)?;
             let mask = gtd_mask::GripperMask::from_voxel_csv(&text, config.gripper.h_add)
@@ -392,7 +392,8 @@ pub fn build_pipeline(a: &DetectArgs) -> Result<Pipeline, CliError> {
             Pipeline::with_mask(config, mask)?
         }
         None => Pipeline::new(config)?,
-    })
+    };
+    Ok((pipeline, sources))
 }
 
 pub use gtd_report::frame_warning;
@@ -426,7 +427,7 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
         return crate::bag_cmd::run(a, path);
     }
     a.bag.check_unused()?;
-    let pipeline = build_pipeline(a)?;
+    let (pipeline, config_sources) = build_pipeline(a)?;
     // Refuse a concurrent run into the same folder before doing any work.
     let mut inputs = input_files(a);
     let input_refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
@@ -516,7 +517,7 @@ pub fn run(a: &DetectArgs) -> Result<(), CliError> {
         read_ms,
         frame: a.frame,
         warnings,
-        config_sources: effective_config_with_sources(a)?.1,
+        config_sources,
         tiling,
     };
     let data = MapData::new(&pipeline, &detection, &info, a.export_voxels);

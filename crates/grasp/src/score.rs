@@ -457,6 +457,7 @@ impl GraspScorer {
         depth.clear();
         depth.resize(rings, 0.0);
         sector_fit.clear();
+        let q2 = p.query_radius().powi(2);
         for sector in 0..sectors {
             let row = top.get(sector * rings..(sector + 1) * rings).unwrap_or(&[]);
             // Rings beyond the last measured one, when the surface had already dropped by the
@@ -465,7 +466,6 @@ impl GraspScorer {
             let last = row.iter().rposition(|t| t.is_finite());
             // Only a flank that reaches within L_S of the query ball's bottom can have left it;
             // a surface ending far above it (the floor in a small hold's shadow) is unseen.
-            let q2 = p.query_radius().powi(2);
             let fell_away = last.filter(|&j| {
                 let r = (j as f64 + 1.0) * p.ring_width;
                 let bottom = -(q2 - r * r).max(0.0).sqrt();
