@@ -27,10 +27,6 @@ pub struct RealCloud {
     pub top_distance: Option<f64>,
     /// Whether the issue's goals on targets at a top (≥ 0.9, ≥ [`GOAL_HUBROBO_TOPS`] tops) apply.
     pub top_goals: bool,
-    /// Whether the precision goal (≥ 0.9 of targets on a hold) is enforced; where it is not (the
-    /// artificial rocks, docs/QUALITY.md) method `gtd` must still be at least as precise as
-    /// method `thesis`.
-    pub precision_goal: bool,
 }
 
 /// The clouds: HubRobo's bouldering holds, LIMBERO's test field, SCAR-E's artificial rocks.
@@ -42,7 +38,6 @@ pub const CLOUDS: [RealCloud; 3] = [
         picture: "holds",
         top_distance: Some(0.02),
         top_goals: true,
-        precision_goal: true,
     },
     RealCloud {
         file: "limbero_testfield_quarter.pcd",
@@ -51,7 +46,6 @@ pub const CLOUDS: [RealCloud; 3] = [
         picture: "limbero",
         top_distance: Some(0.04),
         top_goals: false,
-        precision_goal: true,
     },
     RealCloud {
         file: "artificial_rocks.pcd",
@@ -60,7 +54,6 @@ pub const CLOUDS: [RealCloud; 3] = [
         picture: "rocks",
         top_distance: None,
         top_goals: false,
-        precision_goal: false,
     },
 ];
 
@@ -265,29 +258,12 @@ pub fn run(data: &Path, labels_dir: &Path) -> Result<RealReport, String> {
                 cloud.file, gtd.holds_found, thesis.holds_found
             ));
         }
-        if cloud.precision_goal && gtd.precision() < GOAL_REAL_PRECISION {
+        if gtd.precision() < GOAL_REAL_PRECISION {
             misses.push(format!(
                 "{}: precision {:.2} (≥ {GOAL_REAL_PRECISION})",
                 cloud.file,
                 gtd.precision()
             ));
-        }
-        if !cloud.precision_goal && gtd.precision() < GOAL_REAL_PRECISION {
-            eprintln!(
-                "quality: {}: precision {:.2} misses the goal {GOAL_REAL_PRECISION} (not enforced, \
-                 docs/QUALITY.md); method thesis {:.2}",
-                cloud.file,
-                gtd.precision(),
-                thesis.precision()
-            );
-            if gtd.precision() < thesis.precision() {
-                misses.push(format!(
-                    "{}: precision {:.2} below method thesis's {:.2}",
-                    cloud.file,
-                    gtd.precision(),
-                    thesis.precision()
-                ));
-            }
         }
         if cloud.top_goals && gtd.top_precision() < GOAL_REAL_PRECISION {
             misses.push(format!(

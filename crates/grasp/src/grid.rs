@@ -63,6 +63,48 @@ fn key(p: DVec3, cell: f64) -> Option<[i64; 3]> {
     }
 }
 
+/// The cloud's footprint across an `up` direction: the occupied cells of a square lattice in
+/// the plane perpendicular to `up` (one grid cell edge wide), from the grid's occupied cells.
+/// Tells a shadow (unseen surface with measured surface beyond it) from the end of the data.
+#[derive(Debug, Clone)]
+pub(crate) struct Footprint {
+    cell: f64,
+    e1: DVec3,
+    e2: DVec3,
+    /// Occupied cells, ascending.
+    keys: Vec<[i64; 2]>,
+}
+
+impl Footprint {
+    /// The footprint of `grid` across `up` (unit).
+    pub(crate) fn new(grid: &NeighbourGrid, up: DVec3) -> Self {
+        let seed = if up.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
+        let e1 = (seed - seed.dot(up) * up).normalize();
+        let e2 = up.cross(e1);
+        let cell = grid.cell;
+        let mut keys: Vec<[i64; 2]> = grid
+            .runs
+            .iter()
+            .filter_map(|run| Self::key_of(cell, e1, e2, (run.lo + run.hi) / 2.0))
+            .collect();
+        keys.sort_unstable();
+        keys.dedup();
+        Self { cell, e1, e2, keys }
+    }
+
+    fn key_of(cell: f64, e1: DVec3, e2: DVec3, p: DVec3) -> Option<[i64; 2]> {
+        let (a, b) = ((p.dot(e1) / cell).floor(), (p.dot(e2) / cell).floor());
+        (a.is_finite() && b.is_finite() && a.abs().max(b.abs()) <= MAX_CELL_INDEX)
+            .then_some([a as i64, b as i64])
+    }
+
+    /// Whether the cloud has points in the footprint cell of `p`.
+    pub(crate) fn covers(&self, p: DVec3) -> bool {
+        Self::key_of(self.cell, self.e1, self.e2, p)
+            .is_some_and(|k| self.keys.binary_search(&k).is_ok())
+    }
+}
+
 impl NeighbourGrid {
     /// Builds the grid for queries up to `radius`, with cell edge `radius / CELLS_PER_RADIUS`
     /// (a query looks at the (2·CELLS_PER_RADIUS + 1)³ cells around its centre).

@@ -16,14 +16,18 @@
 //!    The pivot is scored along two approach axes: n, and the terrain's `up` (the floor or wall
 //!    a feature stands on). Each axis passes through p's projection onto the plane of the
 //!    neighbourhood's centroid; tangents t1 (the neighbourhood's major axis projected), t2.
+//!    A normal tilted beyond [`MAX_APPROACH_TILT_DEG`] (60°) from `up` is turned toward it to
+//!    that tilt (a leg does not reach a face steeper than that).
 //! 2. **Height profile.** Every point within R_os of the axis gets a height h along it and a
 //!    polar position (r, φ); per sector (12, about 30° each) and ring (R_os / 32) the highest h is kept
 //!    (the upper envelope, what a spine touches first). The palm height h0 is the highest point
-//!    within Ø_P/4 of the axis; depths δ = h0 − h.
+//!    within Ø_P/4 of the axis; depths δ = h0 − h. A pivot more than Ø_P/4 below h0 (a wall
+//!    under a hold's top) is not the palm's seat: G_P = 0.
 //! 3. **Terms**, each a smoothstep of a margin:
 //!    * *free*: nothing within R_os rises above the palm by more than D_os (the open spines'
 //!      depth), nothing within the palm's radius by more than D_os/2 (the palm's seat);
-//!    * *wrap* (per sector): the surface drops by the spine length L_S within R_os —
+//!    * *wrap* (per sector): the surface drops by the spine length L_S within R_os (below the
+//!      highest of three adjacent rings, so a gap in a noisy upper layer is no drop) —
 //!      smoothstep(L_S/2, L_S, drop). For a sphere of radius R this is
 //!      R ≤ R_max = (R_os² + L_S²)/(2·L_S) (SCAR-E 0.246 m): broad mounds and planes fail;
 //!    * *contact* (per sector): walking the spine-tip path from open (R_os, D_os) to closed
@@ -41,7 +45,11 @@
 //!    the two (the straight approach wins by more than [`AXIS_MARGIN`]). A sector with fewer
 //!    than half its rings measured is *unseen* (the far side of a
 //!    rock seen by one sensor, the edge of the data) and does not constrain the score; with fewer
-//!    than `min_seen_sectors` (default half of them) seen, G_P = 0.
+//!    than `min_seen_sectors` (default half of them) seen, G_P = 0. In a pair, an unseen side
+//!    counts only as a shadow (the cloud continues beyond it), not at the data's end.
+//! 5. **Centring** (graded G_P): G is scaled by 1 − [`CENTRING_DEPTH`] · τ, τ growing linearly
+//!    with the approach's tilt and the surface's rise under the palm — highest at a feature's
+//!    top, falling with the gripper's offset from it.
 //!
 //! A plane scores 0 at any tilt and any sub-voxel position (no drop); nothing depends on voxel
 //! layers. The [`GraspPose`] is the chosen axis's frame: approach = the axis (out of the surface
@@ -85,11 +93,12 @@ mod params;
 mod score;
 
 pub use params::{
-    GraspParams, CONTACT_SLOPE_RAMP_DEG, DEFAULT_MIN_SEEN_SECTORS, DEFAULT_SECTORS, MAX_RINGS,
-    MIN_CONTACT_SLOPE_DEG, RINGS_PER_OPEN_RADIUS,
+    GraspParams, CONTACT_SLOPE_RAMP_DEG, DEFAULT_MIN_SEEN_SECTORS, DEFAULT_SECTORS,
+    MAX_APPROACH_TILT_DEG, MAX_RINGS, MIN_CONTACT_SLOPE_DEG, RINGS_PER_OPEN_RADIUS,
 };
 pub use score::{
-    smoothstep, GraspFit, GraspPose, GraspScore, GraspScorer, AXIS_MARGIN, MIN_NORMAL_POINTS,
+    smoothstep, GraspFit, GraspPose, GraspScore, GraspScorer, AXIS_MARGIN, CENTRING_DEPTH,
+    MIN_NORMAL_POINTS,
 };
 
 use glam::DVec3;

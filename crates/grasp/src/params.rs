@@ -20,6 +20,10 @@ pub const MAX_RINGS: usize = 4096;
 pub const MIN_CONTACT_SLOPE_DEG: f64 = 15.0;
 /// Half width of the contact-slope ramp (degrees).
 pub const CONTACT_SLOPE_RAMP_DEG: f64 = 5.0;
+/// Largest tilt of the surface-normal approach from the terrain's up (degrees): a leg reaches a
+/// face steeper than this only by sliding its gripper along the terrain it stands on, so a
+/// steeper normal is turned toward the up to this tilt (docs/METHOD.md, "Approach axes").
+pub const MAX_APPROACH_TILT_DEG: f64 = 60.0;
 
 /// The gripper as the scorer sees it: the palm, the spine-tip path from open to closed, the wrap
 /// depth and the tolerances, all in metres in the local surface frame (depth counted downwards
@@ -74,6 +78,9 @@ pub struct GraspParams {
     pub sectors: usize,
     /// Fewest seen sectors for a nonzero score (1 ..= `sectors`); unseen sectors are neutral.
     pub min_seen_sectors: usize,
+    /// Largest tilt of the surface-normal approach from `up` (radians, in (0, π/2];
+    /// [`MAX_APPROACH_TILT_DEG`]).
+    pub max_approach_tilt: f64,
     /// The sky direction: local normals are oriented to its side (terrain frame +z).
     pub up: DVec3,
 }
@@ -127,6 +134,7 @@ impl GraspParams {
             ring_width: (open_radius / RINGS_PER_OPEN_RADIUS).max(spacing_m / 2.0),
             sectors: DEFAULT_SECTORS,
             min_seen_sectors: DEFAULT_MIN_SEEN_SECTORS,
+            max_approach_tilt: MAX_APPROACH_TILT_DEG.to_radians(),
             up: DVec3::Z,
         };
         params.validate()?;
@@ -174,6 +182,16 @@ impl GraspParams {
                 reason: format!(
                     "must be in 1 ..= sectors ({}), got {}",
                     self.sectors, self.min_seen_sectors
+                ),
+            });
+        }
+        if !(self.max_approach_tilt > 0.0 && self.max_approach_tilt <= std::f64::consts::FRAC_PI_2)
+        {
+            return Err(GraspError::Parameter {
+                name: "max_approach_tilt",
+                reason: format!(
+                    "must be in (0, π/2] radians, got {}",
+                    self.max_approach_tilt
                 ),
             });
         }

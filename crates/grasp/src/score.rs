@@ -3,12 +3,18 @@
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
-use crate::grid::NeighbourGrid;
+use crate::grid::{Footprint, NeighbourGrid};
 use crate::{GraspError, GraspParams};
 
 /// How much better the straight approach (along the terrain's up) must score than the approach
 /// along the surface normal to be chosen (docs/METHOD.md, "Approach axes").
 pub const AXIS_MARGIN: f64 = 0.1;
+
+/// How far G_P falls, at most, from the centre of a graspable feature to where the gripper
+/// still closes around it (docs/METHOD.md, "Graded graspability"): G_P = free · closure ·
+/// (1 − `CENTRING_DEPTH` · τ), τ ∈ [0, 1] the off-centre measure. Small enough that a feature
+/// the gripper closes around fully stays above the graspability threshold 0.8.
+pub const CENTRING_DEPTH: f64 = 0.15;
 
 /// Fewest points within the normal radius for a local normal.
 pub const MIN_NORMAL_POINTS: usize = 5;
@@ -131,6 +137,7 @@ pub struct GraspScorer {
     params: GraspParams,
     up: DVec3,
     grid: NeighbourGrid,
+    footprint: Footprint,
 }
 
 impl GraspScorer {
@@ -142,10 +149,13 @@ impl GraspScorer {
     pub fn new(points: &[DVec3], params: GraspParams) -> Result<Self, GraspError> {
         params.validate()?;
         let grid = NeighbourGrid::new(points, params.query_radius())?;
+        let up = params.up.normalize();
+        let footprint = Footprint::new(&grid, up);
         Ok(Self {
             params,
-            up: params.up.normalize(),
+            up,
             grid,
+            footprint,
         })
     }
 
@@ -241,6 +251,18 @@ impl GraspScorer {
         if normal.dot(self.up) < 0.0 {
             normal = -normal;
         }
+        // A leg reaches a face steeper than the largest approach tilt only by sliding along the
+        // terrain: such a normal is turned toward the up, in its own vertical plane, to that
+        // tilt (continuous in the normal, so G_P stays continuous on a dome's flank).
+        let (cos_max, sin_max) = (p.max_approach_tilt.cos(), p.max_approach_tilt.sin());
+        let up_part = normal.dot(self.up);
+        if up_part < cos_max {
+            let across = normal - up_part * self.up;
+            normal = match across.try_normalize() {
+                Some(across) => cos_max * self.up + sin_max * across,
+                None => self.up,
+            };
+        }
         let centroid = pivot + mean;
         let major = decomposition.vectors[2];
         let plane_rms = eig[0].max(0.0).sqrt();
@@ -263,7 +285,9 @@ impl GraspScorer {
             scratch,
             shortcuts,
         );
-        let best = if along_normal.graspability < 1.0 && normal.dot(self.up) < 1.0 - 1e-12 {
+        // The straight approach can win only by more than AXIS_MARGIN, and no G_P exceeds 1.
+        let up_can_win = along_normal.graspability + AXIS_MARGIN < 1.0;
+        let best = if up_can_win && normal.dot(self.up) < 1.0 - 1e-12 {
             let along_up = self.score_axis(
                 pivot,
                 centroid,
@@ -351,6 +375,10 @@ impl GraspScorer {
             }
         }
         let h0 = if core.is_finite() { core } else { 0.0 };
+        // The grasp a pivot scores is the one seated on it: a pivot more than Ø_P/4 below the
+        // palm (on the side wall under a hold's top, which the top's own voxels score) is not
+        // where the palm sits. A rule of the method, not a shortcut: both paths apply it.
+        let seat_gap = h0 - (pivot - origin).dot(normal);
 
         // A shortcut's score: G_P 0 exactly, the pose at the palm, the figures it computed.
         let shortcut = |fit: GraspFit| GraspScore {
@@ -368,6 +396,14 @@ impl GraspScorer {
                 ..GraspFit::NONE
             })
         };
+
+        if seat_gap > core_radius {
+            return shortcut(GraspFit {
+                clearance: (rise - h0).max(0.0),
+                plane_rms,
+                ..GraspFit::NONE
+            });
+        }
 
         // Exact shortcut: surface already 2·D_os above the palm makes the free term 0.
         if shortcuts && rise - h0 >= 2.0 * p.free_tolerance {
@@ -494,11 +530,18 @@ impl GraspScorer {
                     *slot = last_depth.max(h0 + (q2 - r * r).max(0.0).sqrt());
                 }
             }
-            let drop = row
-                .iter()
-                .skip(first_outer)
-                .filter(|t| t.is_finite())
-                .fold(f64::NEG_INFINITY, |a, t| a.max(h0 - *t));
+            // The drop counts where the surface stays below across a ring on either side (a
+            // band of three rings, at least 1.5 point spacings): a gap in the upper surface of a
+            // thick, noisy scan (points of its lower layer showing through) is no drop.
+            let drop = (first_outer..rings)
+                .filter_map(|j| {
+                    let band = row.get(j.saturating_sub(1)..=(j + 1).min(rings - 1))?;
+                    let high = band.iter().fold(f64::NEG_INFINITY, |a, t| a.max(*t));
+                    row.get(j)
+                        .is_some_and(|t| t.is_finite())
+                        .then_some(h0 - high)
+                })
+                .fold(f64::NEG_INFINITY, f64::max);
             let wrap = smoothstep(p.wrap_depth / 2.0, p.wrap_depth, drop);
             // The spines meet measured surface: a contact inside a wide gap of the profile (the
             // shadow behind a hold seen from one side, bridged by interpolation) is none.
@@ -556,7 +599,18 @@ impl GraspScorer {
                         .iter()
                         .flatten()
                         .fold(1.0f64, |a, s| a.min(s.wrap * s.contact));
-                    if best.map_or(true, |(v, _, _)| value > v) {
+                    // An unseen side is neutral only as a shadow, with the cloud continuing
+                    // beyond it; where the data ends (the scan's border) there is no side to
+                    // hold. Checked last: only for a pair that would become the best.
+                    let improves = best.map_or(true, |(v, _, _)| value > v);
+                    let unseen_side = if sides[0].is_none() { k } else { opposite };
+                    if improves
+                        && sides.iter().any(Option::is_none)
+                        && !self.data_beyond(origin, t1, t2, unseen_side, sectors)
+                    {
+                        continue;
+                    }
+                    if improves {
                         best = Some((value, k, opposite));
                     }
                 }
@@ -586,7 +640,15 @@ impl GraspScorer {
             wrap_min = wrap_min.min(0.0);
             contact_min = contact_min.min(0.0);
         }
-        let graspability = (free * worst).clamp(0.0, 1.0);
+        // 6. Graded graspability (SPEC "Two methods" 9): off the feature's centre the approach
+        //    tilts from the terrain's up (along the surface normal) and the surface rises under
+        //    the palm (either axis); τ grows linearly with both, so G_P falls gradually with the
+        //    gripper's off-centre distance, down to where a term above ends the grasp.
+        let tilt = normal.dot(self.up).clamp(-1.0, 1.0).acos() / p.max_approach_tilt;
+        let seat = palm_rise / (p.free_tolerance / 2.0);
+        let off_centre = tilt.max(seat).clamp(0.0, 1.0);
+        let centring = 1.0 - CENTRING_DEPTH * off_centre;
+        let graspability = (free * worst * centring).clamp(0.0, 1.0);
         GraspScore {
             graspability,
             pose: Some(GraspPose {
@@ -614,6 +676,45 @@ impl GraspScorer {
                 plane_rms,
             },
         }
+    }
+}
+
+impl GraspScorer {
+    /// Whether the cloud has points beyond sector `sector` of the frame (`t1`, `t2`) at
+    /// `origin`: on the sector's centre line, 1.5–4 open radii from the axis (a shadow behind
+    /// a hold ends there; the scan's border does not).
+    fn data_beyond(
+        &self,
+        origin: DVec3,
+        t1: DVec3,
+        t2: DVec3,
+        sector: usize,
+        sectors: usize,
+    ) -> bool {
+        let (x, y) = diamond_direction((sector as f64 + 0.5) * 4.0 / sectors as f64);
+        let Some(direction) = (x * t1 + y * t2).try_normalize() else {
+            return false;
+        };
+        let r = self.params.open_radius;
+        BEYOND_STEPS
+            .iter()
+            .any(|s| self.footprint.covers(origin + s * r * direction))
+    }
+}
+
+/// Distances (in open radii) at which [`GraspScorer::data_beyond`] looks for the cloud.
+const BEYOND_STEPS: [f64; 6] = [1.5, 2.0, 2.5, 3.0, 3.5, 4.0];
+
+/// The direction (x, y) on the unit L1 circle at diamond angle `d` in [0, 4): the inverse of
+/// [`diamond_angle`].
+fn diamond_direction(d: f64) -> (f64, f64) {
+    let quadrant = d.floor().clamp(0.0, 3.0);
+    let f = d - quadrant;
+    match quadrant as u8 {
+        0 => (1.0 - f, f),
+        1 => (-f, 1.0 - f),
+        2 => (f - 1.0, -f),
+        _ => (f, f - 1.0),
     }
 }
 
@@ -763,6 +864,15 @@ mod tests {
             let d = diamond_angle(a.cos(), a.sin());
             assert!((0.0..4.0).contains(&d) && d > last, "{k}: {d} after {last}");
             last = d;
+        }
+    }
+
+    #[test]
+    fn diamond_direction_inverts_diamond_angle() {
+        for i in 0..400 {
+            let d = i as f64 / 100.0;
+            let (x, y) = diamond_direction(d);
+            assert!((diamond_angle(x, y) - d).abs() < 1e-12, "{d}");
         }
     }
 

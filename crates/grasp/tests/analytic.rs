@@ -264,3 +264,96 @@ fn one_sided_small_holds_are_graspable_at_the_top() {
     ));
     assert!(flank.graspability < 0.5, "flank {:?}", flank.fit);
 }
+
+/// A rail 12 cm wide and 5 cm tall, pinched across its middle along the terrain's up (SCAR-E).
+fn rail(x: f64, _y: f64) -> f64 {
+    if (0.0..=0.12).contains(&x) {
+        0.05
+    } else {
+        0.0
+    }
+}
+
+/// An unseen side of the opposing pair is neutral only as a shadow: with the floor beyond the
+/// rail's +x edge missing for 13 cm (a sensor's shadow) and measured again beyond, the rail is
+/// pinched as when fully seen; where the data ends at that edge (the scan's border, the
+/// artificial-rocks field's noisy rim) nothing holds on that side and G_P = 0.
+#[test]
+fn unseen_sides_are_neutral_as_shadows_not_at_the_scan_border() {
+    let p = params("scar-e", CS);
+    let all = height_field(rail, 0.4, 0.006, 0.0005, 3);
+    let crest = DVec3::new(0.07, 0.0, 0.05);
+    let score = |keep: &dyn Fn(&DVec3) -> bool| {
+        let points: Vec<DVec3> = all.iter().copied().filter(|q| keep(q)).collect();
+        GraspScorer::new(&points, p).unwrap().score(crest)
+    };
+    let seen = score(&|_| true);
+    assert!(seen.graspability > 0.8, "{:?}", seen.fit);
+    let shadow = score(&|q| !(q.x > 0.121 && q.x < 0.25));
+    assert!(shadow.graspability > 0.8, "{:?}", shadow.fit);
+    assert!(shadow.fit.sectors_seen < p.sectors, "{:?}", shadow.fit);
+    let border = score(&|q| q.x <= 0.121);
+    assert!(border.graspability < 0.3, "{:?}", border.fit);
+}
+
+/// A post with vertical walls (HubRobo: radius 3 cm, 4 cm tall, its wall sampled as a scanner
+/// sees it): graspable at the top, while the pivots on its wall, under the palm's seat on the
+/// top, score 0 (the top's own voxels score that grasp).
+#[test]
+fn a_wall_under_a_top_is_not_a_seat() {
+    let p = params("hubrobo", 0.002);
+    let (r, h) = (0.03, 0.04);
+    let post = |x: f64, y: f64| if x * x + y * y <= r * r { h } else { 0.0 };
+    let mut points = height_field(post, 0.15, 0.0015, 0.0003, 4);
+    for i in 0..126 {
+        let a = i as f64 / 126.0 * std::f64::consts::TAU;
+        for k in 0..27 {
+            points.push(DVec3::new(r * a.cos(), r * a.sin(), k as f64 * 0.0015));
+        }
+    }
+    let scorer = GraspScorer::new(&points, p).unwrap();
+    for d in [0.0, 0.01] {
+        let top = scorer.score(DVec3::new(d, 0.0, h));
+        assert!(top.graspability > 0.8, "top at {d}: {:?}", top.fit);
+    }
+    for z in [0.03, 0.02, 0.01] {
+        let wall = scorer.score(DVec3::new(r, 0.0, z));
+        assert_eq!(wall.graspability, 0.0, "wall at z {z}: {:?}", wall.fit);
+    }
+}
+
+/// Graded graspability (SPEC "Two methods" 9): on a graspable dome G_P is highest at the top
+/// and falls gradually with the gripper's distance from it, staying above the threshold across
+/// the palm's footprint (SCAR-E on domes of radius 0.10–0.20 m, HubRobo on a 4 cm hold).
+#[test]
+fn graspability_falls_gradually_from_the_top_of_a_dome() {
+    for (gripper, cs, r) in [
+        ("scar-e", CS, 0.10),
+        ("scar-e", CS, 0.15),
+        ("scar-e", CS, 0.20),
+        ("hubrobo", 0.002, 0.04),
+    ] {
+        let p = params(gripper, cs);
+        let half = r + 2.5 * p.open_radius;
+        let points = height_field(dome(r, 0.0, 0.0), half, 0.7 * cs, 0.1 * cs, 7);
+        let scorer = GraspScorer::new(&points, p).unwrap();
+        let at = |d: f64| {
+            let z = (r * r - d * d).max(0.0).sqrt();
+            scorer.score(DVec3::new(d, 0.0, z)).graspability
+        };
+        let steps: Vec<f64> = (0..=6).map(|k| k as f64 / 6.0 * p.palm_radius).collect();
+        let profile: Vec<f64> = steps.iter().map(|d| at(*d)).collect();
+        assert!(
+            profile.iter().all(|g| *g > 0.8),
+            "{gripper} r {r}: {profile:?}"
+        );
+        // Falls from the top to the palm's edge, never rising by more than noise on the way.
+        assert!(
+            profile[0] - profile[6] > 0.01,
+            "{gripper} r {r}: {profile:?}"
+        );
+        for w in profile.windows(2) {
+            assert!(w[1] <= w[0] + 0.02, "{gripper} r {r}: {profile:?}");
+        }
+    }
+}

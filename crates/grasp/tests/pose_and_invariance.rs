@@ -54,6 +54,11 @@ fn poses_are_right_handed_orthonormal_and_open_to_free_space() {
     for s in &scores {
         let pose = s.pose.unwrap();
         assert_frame(&pose, DVec3::Z);
+        // No approach is tilted beyond the largest approach tilt from the terrain's up.
+        assert!(
+            pose.approach.z >= p.max_approach_tilt.cos() - 1e-9,
+            "{pose:?}"
+        );
         if s.graspability >= 0.8 {
             graspable += 1;
             assert_free_above(&points, &pose, &p);
