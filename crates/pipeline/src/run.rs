@@ -41,6 +41,14 @@ fn grasp_params(config: &Config) -> Result<Option<GraspParams>, PipelineError> {
         })
 }
 
+/// What the interpolation stage made: the surface, its grid spacing and (method `gtd`) the gap
+/// bound it was held to.
+struct Interpolated {
+    points: Vec<DVec3>,
+    spacing: f64,
+    max_gap: Option<f64>,
+}
+
 /// Wall time of one stage.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StageTime {
@@ -107,6 +115,9 @@ pub struct Detection {
     pub surface_cloud: Vec<DVec3>,
     /// Interpolation grid spacing, when interpolation ran.
     pub interp_spacing: Option<f64>,
+    /// Method `gtd`, when interpolation ran: the largest distance of an interpolated node from a
+    /// measured point (`preprocess.interp_max_gap`, or the one derived from the cloud) \[m\].
+    pub interp_max_gap: Option<f64>,
     /// The occupancy grid, terrain frame.
     pub grid: VoxelGrid,
     /// One score per pivot, in pivot order. Method `gtd`: `graspability` is the surface-based
@@ -440,9 +451,9 @@ impl Pipeline {
                 (interpolation, beside)
             }
         };
-        let (surface_cloud, interp_spacing) = match interpolation? {
-            Some((points, spacing)) => (points, Some(spacing)),
-            None => (terrain_cloud.clone(), None),
+        let (surface_cloud, interp_spacing, interp_max_gap) = match interpolation? {
+            Some(i) => (i.points, Some(i.spacing), i.max_gap),
+            None => (terrain_cloud.clone(), None, None),
         };
         clock.lap("interpolate");
 
@@ -508,6 +519,7 @@ impl Pipeline {
             terrain_cloud,
             surface_cloud,
             interp_spacing,
+            interp_max_gap,
             grid,
             scores,
             grasp,
@@ -529,11 +541,8 @@ impl Pipeline {
         Ok(detection)
     }
 
-    /// The interpolation stage (when on): the interpolated surface and its grid spacing.
-    fn interpolate(
-        &self,
-        terrain_cloud: &[DVec3],
-    ) -> Result<Option<(Vec<DVec3>, f64)>, PipelineError> {
+    /// The interpolation stage (when on).
+    fn interpolate(&self, terrain_cloud: &[DVec3]) -> Result<Option<Interpolated>, PipelineError> {
         let c = &self.config;
         if !c.preprocess.interpolate {
             return Ok(None);
@@ -562,7 +571,11 @@ impl Pipeline {
                 ),
             });
         }
-        Ok(Some((interp.points, interp.spacing)))
+        Ok(Some(Interpolated {
+            points: interp.points,
+            spacing: interp.spacing,
+            max_gap,
+        }))
     }
 
     /// Method `gtd`'s local ground surface of the terrain cloud.

@@ -66,5 +66,6 @@ pub use output::{Artifact, CommitMode, OutputDir, OutputSet};
 pub use precision::{check_f32_precision, PrecisionError};
 pub use report::{
     frame_warning, CurvatureReport, FrameReport, GridReport, MapFrame, MaskReport, PointCounts,
-    Report, RotationColumns, RunInfo, TilingReport,
+    Report, ResolvedConfig, ResolvedCurvature, ResolvedGripper, ResolvedGround, ResolvedPreprocess,
+    RotationColumns, RunInfo, TilingReport,
 };

@@ -229,6 +229,106 @@ impl TilingReport {
     }
 }
 
+/// The values a run used for the config keys that may be left unset (`null` in report.json's
+/// `config`, which stays a loadable config as given): the configured value or the one gtd
+/// derived (`config_sources` says which for `ground.clearance` and `curvature.radius`). Same
+/// shape as the config, so laid over `config` it makes every one of these values explicit. A
+/// key the run did not use is absent: `ground` in method `thesis`, the interpolation keys
+/// without interpolation, `curvature` when the stage is off, `interp_max_edge` when unlimited.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct ResolvedConfig {
+    /// The gripper geometry in effect.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gripper: Option<ResolvedGripper>,
+    /// The interpolation's bounds, when it ran.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preprocess: Option<ResolvedPreprocess>,
+    /// Method `gtd`: the ground surface's clearance and cell.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground: Option<ResolvedGround>,
+    /// The curvature stage's radius and distances, when it ran.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curvature: Option<ResolvedCurvature>,
+}
+
+/// `resolved.gripper`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResolvedGripper {
+    /// `gripper.params`: the explicit geometry, or the preset's (mm, deg).
+    pub params: gtd_pipeline::GripperParamsConfig,
+}
+
+/// `resolved.preprocess`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResolvedPreprocess {
+    /// `preprocess.interp_spacing`: the interpolation grid's spacing (Eq. 3-5 unless given) \[m\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interp_spacing: Option<f64>,
+    /// `preprocess.interp_max_edge` \[m\]; absent: no limit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interp_max_edge: Option<f64>,
+    /// Method `gtd`: `preprocess.interp_max_gap` (6 point spacings unless given) \[m\].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interp_max_gap: Option<f64>,
+}
+
+/// `resolved.ground`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResolvedGround {
+    /// `ground.clearance` (H_c / 3 unless given) \[m\].
+    pub clearance: f64,
+    /// `ground.cell` (4 voxels unless given) \[m\].
+    pub cell: f64,
+}
+
+/// `resolved.curvature`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResolvedCurvature {
+    /// `curvature.radius` (method `thesis` 0.09 m, method `gtd` per gripper, unless given) \[m\].
+    pub radius: f64,
+    /// `curvature.peak_distance` (1.5 voxels unless given) \[m\].
+    pub peak_distance: f64,
+    /// `curvature.cluster_tolerance` (the palm diameter unless given) \[m\].
+    pub cluster_tolerance: f64,
+}
+
+impl ResolvedConfig {
+    /// What the run of `c` that produced `d` used.
+    pub fn new(c: &Config, d: &Detection) -> Self {
+        let gripper = c.gripper_params().ok();
+        let interpolated = d.interp_spacing.is_some();
+        ResolvedConfig {
+            gripper: gripper.map(|params| ResolvedGripper { params }),
+            preprocess: interpolated.then_some(ResolvedPreprocess {
+                interp_spacing: d.interp_spacing,
+                interp_max_edge: c.preprocess.interp_max_edge,
+                interp_max_gap: d.interp_max_gap,
+            }),
+            ground: match (d.method, c.ground_clearance()) {
+                (gtd_pipeline::Method::Gtd, Ok(clearance)) => Some(ResolvedGround {
+                    clearance,
+                    cell: d
+                        .ground_surface
+                        .as_ref()
+                        .map_or_else(|| c.ground_cell(), |g| g.cell()),
+                }),
+                _ => None,
+            },
+            curvature: match (d.curvature.is_some(), gripper) {
+                (true, Some(g)) => Some(ResolvedCurvature {
+                    radius: c.curvature_radius(),
+                    peak_distance: c.curvature.peak_distance.unwrap_or(1.5 * c.grid.voxel_size),
+                    cluster_tolerance: c
+                        .curvature
+                        .cluster_tolerance
+                        .unwrap_or(g.palm_diameter / 1000.0),
+                }),
+                _ => None,
+            },
+        }
+    }
+}
+
 /// What the caller knows about the run besides the detection.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct RunInfo {
@@ -299,8 +399,12 @@ pub struct Report {
     /// How the run was tiled; `null` when it was not.
     #[serde(default)]
     pub tiling: Option<TilingReport>,
-    /// The effective configuration (preset plus every override).
+    /// The effective configuration (preset plus every override), loadable as a config file:
+    /// keys left unset are `null`.
     pub config: Config,
+    /// The values the run used for the keys `config` may leave unset (see [`ResolvedConfig`]).
+    #[serde(default)]
+    pub resolved: ResolvedConfig,
     /// Where the per-gripper settings of `config` came from (see [`RunInfo::config_sources`]).
     #[serde(default)]
     pub config_sources: BTreeMap<String, String>,
@@ -417,6 +521,7 @@ impl Report {
             warnings: info.warnings.clone(),
             tiling: info.tiling.clone(),
             config: c.clone(),
+            resolved: ResolvedConfig::new(c, d),
             config_sources: info.config_sources.clone(),
             times_ms: times,
         }

@@ -143,7 +143,8 @@ class Detection:
     @property
     def report(self) -> dict[str, Any]:
         """``report.json`` of ``gtd detect`` as a dict (points per stage, terrain frame, grid,
-        mask, pivots, the effective config, stage times in ms)."""
+        mask, pivots, the effective config, ``resolved``: the values the run used for the
+        config keys left unset, stage times in ms)."""
     @property
     def terrain_frame(self) -> npt.NDArray[np.float64]:
         """4×4 transform terrain frame → input frame:

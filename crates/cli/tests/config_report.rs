@@ -1,0 +1,188 @@
+//! report.json's `resolved` holds the values the run used for the keys `config` leaves unset
+//! (issue 32), end to end through the `gtd` binary.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use gtd_pipeline::Config;
+use serde_json::Value;
+
+fn gtd(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gtd"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn ok(args: &[&str]) -> Output {
+    let o = gtd(args);
+    assert!(
+        o.status.success(),
+        "gtd {args:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gtd-configrep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn report(dir: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap()
+}
+
+/// A small built-in cloud: the `rocks:3` scene at 3000 points per m².
+fn cloud(d: &Path) -> PathBuf {
+    let cloud = d.join("rocks.pcd");
+    ok(&[
+        "simulate",
+        "--scene",
+        "rocks:3",
+        "--density",
+        "3000",
+        "-o",
+        s(&cloud),
+    ]);
+    cloud
+}
+
+/// `over` laid onto `base` key by key; `null`s of `base` stay out (TOML has none).
+fn lay(base: &Value, over: &Value) -> Value {
+    match (base, over) {
+        (Value::Object(b), Value::Object(o)) => {
+            let mut out = serde_json::Map::new();
+            for (k, v) in b {
+                let merged = match o.get(k) {
+                    Some(ov) => lay(v, ov),
+                    None => v.clone(),
+                };
+                if !merged.is_null() {
+                    out.insert(k.clone(), merged);
+                }
+            }
+            for (k, v) in o {
+                if !b.contains_key(k) {
+                    out.insert(k.clone(), v.clone());
+                }
+            }
+            Value::Object(out)
+        }
+        (_, o) => o.clone(),
+    }
+}
+
+#[test]
+fn report_json_resolves_what_the_config_leaves_unset() {
+    let d = temp("resolved");
+    let cloud = cloud(&d);
+    let scar_e = serde_json::to_value(gtd_mask::GripperParams::scar_e()).unwrap();
+
+    // Method gtd, the default preset: every derived value, and `config` keeps its nulls.
+    let out = d.join("gtd");
+    ok(&["detect", s(&cloud), "-q", "-o", s(&out)]);
+    let r = report(&out);
+    let (config, resolved) = (&r["config"], &r["resolved"]);
+    for key in ["clearance", "cell"] {
+        assert!(config["ground"][key].is_null(), "{config}");
+    }
+    assert!(config["curvature"]["radius"].is_null());
+    assert_eq!(resolved["ground"]["clearance"], 0.03, "H_c / 3 of SCAR-E");
+    assert_eq!(resolved["ground"]["cell"], 0.04, "4 voxels");
+    assert_eq!(resolved["ground"]["clearance"], r["ground"]["clearance"]);
+    assert_eq!(resolved["curvature"]["radius"], 0.09);
+    assert_eq!(resolved["curvature"]["peak_distance"], 1.5 * 0.01);
+    assert_eq!(resolved["curvature"]["cluster_tolerance"], 0.071, "Ø_P");
+    assert_eq!(resolved["gripper"]["params"], scar_e);
+    assert!(resolved.get("preprocess").is_none(), "no interpolation ran");
+    // `config` is still a loadable config.
+    let c: Config = serde_json::from_value(config.clone()).unwrap();
+    assert_eq!(c, Config::default());
+
+    // With interpolation and a clearance given: the interpolation's bounds as they ran, the
+    // clearance as given.
+    let interp = d.join("interp");
+    ok(&[
+        "detect",
+        s(&cloud),
+        "--interpolate",
+        "on",
+        "--ground-clearance",
+        "0.02",
+        "-q",
+        "-o",
+        s(&interp),
+    ]);
+    let r = report(&interp);
+    let resolved = &r["resolved"];
+    assert_eq!(
+        resolved["preprocess"]["interp_spacing"],
+        r["interpolation_spacing"]
+    );
+    let gap = resolved["preprocess"]["interp_max_gap"].as_f64().unwrap();
+    assert!(gap > 0.0 && gap < 0.5, "{gap}");
+    assert!(resolved["preprocess"].get("interp_max_edge").is_none());
+    assert_eq!(resolved["ground"]["clearance"], 0.02);
+    assert_eq!(
+        r["config_sources"]["ground.clearance"],
+        "flag --ground-clearance"
+    );
+    // `resolved` laid over `config` is a config with those values explicit, and running it
+    // gives the same maps and targets: these are the values the run used.
+    let explicit = lay(&r["config"], resolved);
+    let text = toml::to_string(&explicit).unwrap();
+    let c = Config::from_toml(&text).unwrap();
+    assert_eq!(c.ground.clearance, Some(0.02));
+    assert_eq!(c.curvature.radius, Some(0.09));
+    assert_eq!(c.gripper.params, Some(gtd_mask::GripperParams::scar_e()));
+    assert_eq!(c.preprocess.interp_max_gap, Some(gap));
+    let file = d.join("explicit.toml");
+    std::fs::write(&file, &text).unwrap();
+    let again = d.join("again");
+    ok(&[
+        "detect",
+        s(&cloud),
+        "--config",
+        s(&file),
+        "-q",
+        "-o",
+        s(&again),
+    ]);
+    for f in [
+        "graspability_map.ply",
+        "curvature_map.ply",
+        "targets.csv",
+        "graspable_points.csv",
+    ] {
+        assert_eq!(
+            std::fs::read(interp.join(f)).unwrap(),
+            std::fs::read(again.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    assert_eq!(report(&again)["resolved"], r["resolved"]);
+
+    // Method thesis: no ground surface; the thesis's curvature radius.
+    let thesis = d.join("thesis");
+    ok(&[
+        "detect",
+        s(&cloud),
+        "--method",
+        "thesis",
+        "-q",
+        "-o",
+        s(&thesis),
+    ]);
+    let resolved = &report(&thesis)["resolved"];
+    assert!(resolved.get("ground").is_none(), "{resolved}");
+    assert_eq!(resolved["curvature"]["radius"], 0.09);
+    std::fs::remove_dir_all(&d).ok();
+}
