@@ -57,12 +57,39 @@ enum Command {
     /// Run as a live ROS 2 node over DDS: PointCloud2 in, maps, targets, poses and TF out.
     #[cfg(feature = "ros2")]
     Node(Box<node_cmd::NodeArgs>),
-    /// Print a complete TOML config to start from.
-    Config {
-        /// Preset to start from.
-        #[arg(long, default_value = "scenario4-prescan")]
-        preset: String,
-    },
+    /// Print a complete TOML config to start from: every key, each with a one-line comment.
+    Config(ConfigArgs),
+}
+
+/// Arguments of `gtd config`.
+#[derive(Debug, clap::Args)]
+struct ConfigArgs {
+    /// Preset to start from.
+    #[arg(long, default_value = gtd_pipeline::DEFAULT_PRESET)]
+    preset: String,
+    /// Gripper preset (scar-e, hubrobo, limbero), with the settings it brings, as
+    /// `gtd detect --gripper` sets them.
+    #[arg(long, value_name = "NAME")]
+    gripper: Option<String>,
+    /// Method the config is for.
+    #[arg(long, value_enum)]
+    method: Option<gtd_pipeline::Method>,
+}
+
+/// The config `gtd config` prints: the preset, then the gripper's settings, then the method.
+fn config_of(a: &ConfigArgs) -> Result<gtd_pipeline::Config, CliError> {
+    let mut c =
+        gtd_pipeline::preset(&a.preset).map_err(|e| CliError::Usage(format!("--preset: {e}")))?;
+    if let Some(name) = &a.gripper {
+        c.select_gripper(name, |_| false);
+        c.gripper_params()
+            .map_err(|e| CliError::Usage(format!("--gripper: {e}")))?;
+    }
+    if let Some(m) = a.method {
+        c.method = m;
+    }
+    c.validate().map_err(|e| CliError::Usage(e.to_string()))?;
+    Ok(c)
 }
 
 /// `on` / `off` switches.
@@ -104,9 +131,7 @@ pub fn main_entry() -> ExitCode {
             print_presets();
             Ok(())
         }
-        Command::Config { preset } => gtd_pipeline::preset(&preset)
-            .map(|c| print!("{}", c.to_toml()))
-            .map_err(CliError::from),
+        Command::Config(args) => config_of(&args).map(|c| print!("{}", c.to_annotated_toml())),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

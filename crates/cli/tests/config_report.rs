@@ -1,11 +1,13 @@
+//! `gtd config` prints every key with a comment and loads back as the config it printed;
 //! report.json's `resolved` holds the values the run used for the keys `config` leaves unset
 //! (issue 32), end to end through the `gtd` binary.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use gtd_pipeline::Config;
+use gtd_pipeline::{Config, Method, CONFIG_KEYS};
 use serde_json::Value;
 
 fn gtd(args: &[&str]) -> Output {
@@ -53,6 +55,121 @@ fn cloud(d: &Path) -> PathBuf {
         s(&cloud),
     ]);
     cloud
+}
+
+/// The key paths a `gtd config` text shows, set (`key = …` under `[table]`) or unset
+/// (`# key = …` under `[table]` or `# [table]`).
+fn printed_paths(text: &str) -> BTreeSet<String> {
+    let mut section = String::new();
+    let mut out = BTreeSet::new();
+    for line in text.lines() {
+        let line = line.strip_prefix("# ").unwrap_or(line).trim();
+        if let Some(name) = line.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
+            section = name.to_string();
+        } else if let Some((key, _)) = line.split_once(" = ") {
+            if key.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+                out.insert(if section.is_empty() {
+                    key.to_string()
+                } else {
+                    format!("{section}.{key}")
+                });
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn gtd_config_prints_every_key_commented_and_detect_loads_it_back() {
+    let d = temp("config");
+    let cloud = cloud(&d);
+    let every: BTreeSet<String> = CONFIG_KEYS.iter().map(|(p, _)| p.to_string()).collect();
+    // The keys the issue found missing are among them.
+    for key in [
+        "ground.clearance",
+        "ground.cell",
+        "curvature.radius",
+        "curvature.peak_distance",
+        "curvature.cluster_tolerance",
+        "preprocess.interp_max_edge",
+        "preprocess.interp_max_gap",
+        "preprocess.interp_spacing",
+        "gripper.params.grasp_height",
+    ] {
+        assert!(every.contains(key), "{key}");
+    }
+    let cases: [(&[&str], Config); 3] = [
+        (&[], Config::default()),
+        (
+            &["--preset", "scenario2"],
+            gtd_pipeline::preset("scenario2").unwrap(),
+        ),
+        (
+            &[
+                "--preset",
+                "scenario3-realtime",
+                "--gripper",
+                "LIMBERO",
+                "--method",
+                "thesis",
+            ],
+            {
+                let mut c = gtd_pipeline::preset("scenario3-realtime").unwrap();
+                c.select_gripper("limbero", |_| false);
+                c.method = Method::Thesis;
+                c
+            },
+        ),
+    ];
+    for (i, (args, expected)) in cases.into_iter().enumerate() {
+        let mut argv = vec!["config"];
+        argv.extend_from_slice(args);
+        let text = String::from_utf8(ok(&argv).stdout).unwrap();
+        assert_eq!(printed_paths(&text), every, "{args:?}:\n{text}");
+        // Every key line has its comment: the line above, or beside an unset table's key.
+        let lines: Vec<&str> = text.lines().collect();
+        for (n, line) in lines.iter().enumerate() {
+            let bare = line.strip_prefix("# ").unwrap_or(line);
+            let Some((key, rest)) = bare.split_once(" = ") else {
+                continue;
+            };
+            if key.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+                let documented = CONFIG_KEYS.iter().any(|(_, doc)| {
+                    (n > 0 && lines[n - 1] == format!("# {doc}"))
+                        || rest.ends_with(&format!("  # {doc}"))
+                });
+                assert!(documented, "{line}:\n{text}");
+            }
+        }
+        // The loader of `gtd detect --config` reads it back as the printed config ...
+        assert_eq!(Config::from_toml(&text).unwrap(), expected, "{args:?}");
+        // ... and a run with it has it as its effective config.
+        if i == 2 {
+            continue; // LIMBERO at 2 mm on a 3 m scene: a large grid, for no further check
+        }
+        let file = d.join(format!("c{i}.toml"));
+        std::fs::write(&file, &text).unwrap();
+        let out = d.join(format!("out{i}"));
+        ok(&[
+            "detect",
+            s(&cloud),
+            "--config",
+            s(&file),
+            "-q",
+            "-o",
+            s(&out),
+        ]);
+        let effective: Config = serde_json::from_value(report(&out)["config"].clone()).unwrap();
+        assert_eq!(effective, expected, "{args:?}");
+    }
+    let o = gtd(&["config", "--gripper", "octopus"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--gripper") && err.contains("octopus"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&d).ok();
 }
 
 /// `over` laid onto `base` key by key; `null`s of `base` stay out (TOML has none).

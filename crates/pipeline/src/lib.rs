@@ -31,6 +31,7 @@
 //! ```
 
 mod config;
+mod config_doc;
 mod run;
 pub mod tiles;
 
@@ -38,8 +39,9 @@ pub use config::{
     gripper_defaults, preset, preset_description, CloudKindName, Config, Criterion,
     CurvatureConfig, CurvatureScope, GridConfig, GripperConfig, GripperDefaults,
     GripperParamsConfig, GroundConfig, MatchingConfig, Method, OrientationConfig, PreprocessConfig,
-    GRIPPER_DEFAULT_KEYS, PRESET_GRIPPER, PRESET_NAMES, THESIS_CURVATURE_RADIUS,
+    DEFAULT_PRESET, GRIPPER_DEFAULT_KEYS, PRESET_GRIPPER, PRESET_NAMES, THESIS_CURVATURE_RADIUS,
 };
+pub use config_doc::CONFIG_KEYS;
 pub use gtd_grasp::{GraspFit, GraspPose, GraspScore};
 /// The stage crates' own choice types used by [`Config`], re-exported so that callers can set
 /// them without depending on the stage crates.
