@@ -14,6 +14,7 @@ pub mod eval_cmd;
 pub mod mask_cmd;
 #[cfg(feature = "ros2")]
 pub mod node_cmd;
+pub mod presets_cmd;
 pub mod progress;
 pub mod render_cmd;
 pub mod rig_file;
@@ -52,7 +53,7 @@ enum Command {
     Render(render_cmd::RenderArgs),
     /// Write a self-contained interactive 3-D HTML viewer of a map directory.
     View(render_cmd::ViewArgs),
-    /// List the parameter presets of the thesis (Tab. 2-1).
+    /// List the parameter presets of the thesis (Tab. 2-1), with the settings each method uses.
     Presets,
     /// Run as a live ROS 2 node over DDS: PointCloud2 in, maps, targets, poses and TF out.
     #[cfg(feature = "ros2")]
@@ -128,7 +129,7 @@ pub fn main_entry() -> ExitCode {
         #[cfg(feature = "ros2")]
         Command::Node(args) => node_cmd::run(&args),
         Command::Presets => {
-            print_presets();
+            print!("{}", presets_cmd::text());
             Ok(())
         }
         Command::Config(args) => config_of(&args).map(|c| print!("{}", c.to_annotated_toml())),
@@ -140,35 +141,6 @@ pub fn main_entry() -> ExitCode {
             ExitCode::from(e.exit_code())
         }
     }
-}
-
-fn print_presets() {
-    println!(
-        "{:<20} {:>9} {:>6} {:>5} {:>7} {:>9} {:>7}  description",
-        "preset", "voxel[m]", "H_add", "TSV", "interp", "ground[m]", "thresh"
-    );
-    for name in gtd_pipeline::PRESET_NAMES {
-        if let Ok(c) = gtd_pipeline::preset(name) {
-            println!(
-                "{:<20} {:>9} {:>6} {:>5} {:>7} {:>9} {:>7}  {}",
-                name,
-                c.grid.voxel_size,
-                c.gripper.h_add,
-                c.matching.tsv,
-                if c.preprocess.interpolate {
-                    "yes"
-                } else {
-                    "no"
-                },
-                c.matching.ground_threshold,
-                c.matching.graspability_threshold,
-                gtd_pipeline::preset_description(name)
-            );
-        }
-    }
-    println!(
-        "\nAll presets use the SCAR-E gripper (--gripper to change) and curvature radius 0.09 m."
-    );
 }
 
 /// Parses `X,Y,Z`.

@@ -485,15 +485,16 @@ pub const PRESET_NAMES: [&str; 6] = [
     "scenario4-realtime",
 ];
 
-/// One-line description of each preset, for `gtd presets`.
+/// One-line description of each preset's scene, for `gtd presets` (its values are in the
+/// table beside it, per method).
 pub fn preset_description(name: &str) -> &'static str {
     match name {
-        "scenario1" => "primitive shapes (Sec. 4.2.1): 5 mm voxels, H_add 5, interpolation",
-        "scenario2" => "slopes and bumps (Sec. 4.2.2): interpolation, ground below -0.07 m",
-        "scenario3-prescan" => "bouldering wall, pre-scanned map: threshold 0.9",
-        "scenario3-realtime" => "bouldering wall, real-time: interpolation, threshold 0.9",
+        "scenario1" => "primitive shapes (Sec. 4.2.1)",
+        "scenario2" => "slopes and bumps (Sec. 4.2.2)",
+        "scenario3-prescan" => "bouldering wall, pre-scanned map",
+        "scenario3-realtime" => "bouldering wall, real-time",
         "scenario4-prescan" => "artificial rocks, pre-scanned map (the default)",
-        "scenario4-realtime" => "artificial rocks, real-time: interpolation",
+        "scenario4-realtime" => "artificial rocks, real-time",
         _ => "",
     }
 }

@@ -326,3 +326,42 @@ fn curvature_radius_follows_the_gripper_in_method_gtd() {
     c.gripper.preset = "hubrobo".into();
     assert!((c.ground_clearance().unwrap() - 0.016 / 3.0).abs() < 1e-12);
 }
+
+/// What `gtd presets` says of method `gtd`: TSV, H_add and the zero-plane threshold are method
+/// `thesis`'s; in method `gtd` they change neither G_P, the ground flags nor the targets
+/// (H_add shapes the mask, whose SSV/GSV/G stay in the map for reference only).
+#[test]
+fn thesis_settings_do_not_change_method_gtd() {
+    let cloud = world_field(11);
+    let base = gtd_config();
+    let reference = run(&base, &cloud);
+    assert!(!reference.targets.is_empty());
+    let mut tsv = base.clone();
+    tsv.matching.tsv = 10;
+    let mut h_add = base.clone();
+    h_add.gripper.h_add = 4;
+    let mut zero_plane = base.clone();
+    zero_plane.matching.ground_threshold = 0.5;
+    for (what, c) in [
+        ("tsv", tsv),
+        ("h_add", h_add),
+        ("ground_threshold", zero_plane),
+    ] {
+        let d = run(&c, &cloud);
+        let gp = |d: &Detection| d.scores.iter().map(|s| s.graspability).collect::<Vec<_>>();
+        assert_eq!(gp(&d), gp(&reference), "{what}: G_P");
+        assert_eq!(d.ground, reference.ground, "{what}: ground");
+        assert_eq!(d.targets, reference.targets, "{what}: targets");
+    }
+    // Method thesis uses each of them.
+    let mut thesis = base.clone();
+    thesis.method = Method::Thesis;
+    let t = run(&thesis, &cloud);
+    let mut lifted = thesis.clone();
+    lifted.matching.ground_threshold = 0.05;
+    assert_ne!(run(&lifted, &cloud).ground, t.ground);
+    let mut tsv = thesis.clone();
+    tsv.matching.tsv = 400;
+    let gp = |d: &Detection| d.scores.iter().map(|s| s.graspability).collect::<Vec<_>>();
+    assert_ne!(gp(&run(&tsv, &cloud)), gp(&t));
+}
