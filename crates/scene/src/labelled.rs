@@ -211,7 +211,12 @@ impl Placed {
     }
 }
 
-fn check(name: &str, value: f64, ok: bool, reason: &'static str) -> Result<(), SceneError> {
+pub(crate) fn check(
+    name: &str,
+    value: f64,
+    ok: bool,
+    reason: &'static str,
+) -> Result<(), SceneError> {
     if ok && value.is_finite() {
         Ok(())
     } else {

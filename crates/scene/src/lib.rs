@@ -17,6 +17,12 @@
 //! * **labelled benchmark scenes** — [`labelled_scene`]: seeded rock fields of graded sizes
 //!   on tilted, undulating floors with noise and a misregistered second view, every point
 //!   labelled graspable or not from the geometry (the quality benchmark, `cargo xtask quality`).
+//! * **labelled bouldering-hold scenes** — [`hold_scene`]: boards tilted 0–90° carrying holds
+//!   at HubRobo's or LIMBERO's scale ([`HoldGripper`]; ovoid, elongated, bar, each sized so the
+//!   method's own geometry grasps it, [`hold_fits_gripper`]) and negative nubs and mounds, seen
+//!   from one side by a ray-cast depth camera (far sides occluded, noise growing with the
+//!   square of the depth, an optional misregistered second view), every point labelled
+//!   ([`HoldLabel`]) — the per-gripper rows of `cargo xtask quality`.
 //!
 //! Frames: the world is z up with the ground at `z = 0`; the robot frame is REP-103 and
 //! [`robot_pose`] places it in the world. Metres and radians throughout.
@@ -46,6 +52,7 @@
 //! ```
 
 mod geometry;
+mod holds;
 mod implicit;
 mod labelled;
 mod render;
@@ -54,6 +61,10 @@ mod sampling;
 mod scene;
 mod shapes;
 
+pub use holds::{
+    hold_fits_gripper, hold_scene, GripperScale, HoldCamera, HoldFeature, HoldGripper, HoldKind,
+    HoldLabel, HoldScene, HoldSceneSpec, SecondView,
+};
 pub use implicit::{Bump, Hills, Rock, MIN_STEP};
 pub use labelled::{
     labelled_scene, FeatureKind, LabelledFeature, LabelledScene, LabelledSceneSpec, SurfaceLabel,
