@@ -11,8 +11,9 @@
 //!   time and peak RSS of both paths. Python with copclib and laspy: `$GTD_COPC_PYTHON`.
 //! - `tiles [--points N] [--tile M]` — peak RSS of a tiled run on a generated field of N
 //!   points (default 20 M) against the untiled run and the documented bound.
-//! - `quality [--scenes N] [--write]` — the labelled quality benchmark of both methods
-//!   (docs/QUALITY.md); fails when method `gtd` misses its goals.
+//! - `quality [--scenes N] [--hold-scenes N] [--holds-only] [--write]` — the labelled quality benchmark of both
+//!   methods (docs/QUALITY.md: SCAR-E's synthetic rocks, synthetic bouldering holds at HubRobo's
+//!   and LIMBERO's scale, the labelled real clouds); fails when method `gtd` misses its goals.
 //! - `ros2` — `gtd node` against Eclipse Cyclone DDS (Python `cyclonedds`) on loopback.
 //! - `docs [--write]` — the README's console examples run and compared with what the build
 //!   prints (wall times ignored), its pictures compared with what the examples write, its `sh`
@@ -24,6 +25,7 @@ mod docs;
 mod fixtures;
 mod fuzz;
 mod quality;
+mod quality_holds;
 mod quality_real;
 mod realdata;
 mod ros2;
@@ -56,7 +58,7 @@ fn main() -> ExitCode {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--write] | tiles [--points N] [--tile M] | copc [--keep DIR] | ros2 | docs [--write]>";
+const USAGE: &str = "usage: cargo xtask <realdata | fixtures check|regen | bench [--quick] [--json FILE] | fuzz --seconds N | quality [--scenes N] [--hold-scenes N] [--holds-only] [--write] | tiles [--points N] [--tile M] | copc [--keep DIR] | ros2 | docs [--write]>";
 
 /// The workspace root (parent of this crate's directory).
 pub fn workspace_root() -> PathBuf {

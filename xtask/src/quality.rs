@@ -1,4 +1,5 @@
-//! `cargo xtask quality [--scenes N] [--write]` — the labelled quality benchmark (issue 14).
+//! `cargo xtask quality [--scenes N] [--hold-scenes N] [--holds-only] [--write]` — the labelled
+//! quality benchmark (issue 14).
 //!
 //! Runs both methods on the seeded labelled scenes of `gtd_scene::labelled_scene`
 //! (`LabelledSceneSpec::benchmark(0 … N−1)`, N = 12 by default) and reports per method:
@@ -44,7 +45,8 @@ pub struct Metrics {
 }
 
 impl Metrics {
-    fn add(&mut self, other: &Metrics) {
+    /// Adds `other`'s counts and samples.
+    pub(crate) fn add(&mut self, other: &Metrics) {
         self.samples.extend_from_slice(&other.samples);
         self.targets += other.targets;
         self.targets_on_rock += other.targets_on_rock;
@@ -84,7 +86,8 @@ impl Metrics {
             && self.targets_on_floor == 0
             && self.auc() >= GOAL_AUC
     }
-    fn row(&self, name: &str) -> String {
+    /// A table row: `name` (its own cells) and the figures.
+    pub(crate) fn row(&self, name: &str) -> String {
         let c = self.confusion();
         format!(
             "| {name} | {:.4} | {:.3} | {:.3} | {} | {:.3} | {}/{} = {:.3} | {} |",
@@ -279,7 +282,9 @@ pub fn benchmark(specs: &[LabelledSceneSpec], pictures_of: &[usize]) -> Result<R
 /// `cargo xtask quality`.
 pub fn run(args: &[String]) -> Result<(), String> {
     let mut n = 12u64;
+    let mut hold_scenes = crate::quality_holds::SCENES;
     let mut write = false;
+    let mut holds_only = false;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -289,13 +294,39 @@ pub fn run(args: &[String]) -> Result<(), String> {
                     .and_then(|v| v.parse().ok())
                     .ok_or("--scenes needs a number")?
             }
+            "--hold-scenes" => {
+                hold_scenes = it
+                    .next()
+                    .and_then(|v| v.parse().ok())
+                    .ok_or("--hold-scenes needs a number")?
+            }
             "--write" => write = true,
+            "--holds-only" => holds_only = true,
             other => return Err(format!("quality: unknown argument `{other}`")),
         }
+    }
+    if holds_only {
+        // Only the hold scenes (no --write: the other tables would be left stale).
+        if write {
+            return Err("quality: --holds-only cannot be combined with --write".into());
+        }
+        let (table, misses, _) = crate::quality_holds::run(hold_scenes)?;
+        println!("{table}");
+        return if misses.is_empty() {
+            Ok(())
+        } else {
+            Err(format!(
+                "method gtd misses the goals: {}",
+                misses.join("; ")
+            ))
+        };
     }
     let specs: Vec<LabelledSceneSpec> = (0..n).map(LabelledSceneSpec::benchmark).collect();
     let report = benchmark(&specs, &[1, 11])?;
     println!("{}", report.table);
+    // Bouldering holds at HubRobo's and LIMBERO's scale, each gripper with its own settings.
+    let (holds_table, holds_misses, holds_pictures) = crate::quality_holds::run(hold_scenes)?;
+    println!("{holds_table}");
     // The real clouds, each with its own gripper (needs ../shared/data; required on CI).
     let data = crate::data_dir();
     let real = if data.join("README.md").exists() {
@@ -320,7 +351,12 @@ pub fn run(args: &[String]) -> Result<(), String> {
         let dir = root.join("docs/quality");
         std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         let real_pictures = real.iter().flat_map(|(_, _, p)| p.iter());
-        for (name, bytes) in report.pictures.iter().chain(real_pictures) {
+        for (name, bytes) in report
+            .pictures
+            .iter()
+            .chain(&holds_pictures)
+            .chain(real_pictures)
+        {
             let path = dir.join(name);
             std::fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))?;
         }
@@ -335,6 +371,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
             ));
         };
         let mut new = format!("{}{start}\n{}{}", &text[..a], report.table, &text[b..]);
+        let (start, end) = ("<!-- holds-table:start -->", "<!-- holds-table:end -->");
+        let (Some(a), Some(b)) = (new.find(start), new.find(end)) else {
+            return Err(format!(
+                "{}: markers {start} … {end} not found",
+                path.display()
+            ));
+        };
+        new = format!("{}{start}\n{holds_table}{}", &new[..a], &new[b..]);
         if let Some((table, _, _)) = &real {
             let (start, end) = ("<!-- real-table:start -->", "<!-- real-table:end -->");
             let (Some(a), Some(b)) = (new.find(start), new.find(end)) else {
@@ -355,21 +399,25 @@ pub fn run(args: &[String]) -> Result<(), String> {
         .map(|(_, t)| t)
         .ok_or("no gtd totals")?;
     let real_misses = real.map(|(_, m, _)| m).unwrap_or_default();
-    if gtd.meets_goals() && real_misses.is_empty() {
-        Ok(())
-    } else if gtd.meets_goals() {
-        Err(format!(
-            "method gtd misses the real-cloud goals: {}",
-            real_misses.join("; ")
-        ))
-    } else {
-        Err(format!(
-            "method gtd misses the goals: precision {:.3} (≥ {GOAL_PRECISION}), recall {:.3} \
-             (≥ {GOAL_RECALL}), {} targets on floor/planar (0), AUC {:.4} (≥ {GOAL_AUC})",
+    let mut misses = Vec::new();
+    if !gtd.meets_goals() {
+        misses.push(format!(
+            "SCAR-E scenes: precision {:.3} (≥ {GOAL_PRECISION}), recall {:.3} (≥ {GOAL_RECALL}), \
+             {} targets on floor/planar (0), AUC {:.4} (≥ {GOAL_AUC})",
             gtd.precision(),
             gtd.recall(),
             gtd.targets_on_floor,
             gtd.auc()
+        ));
+    }
+    misses.extend(holds_misses);
+    misses.extend(real_misses);
+    if misses.is_empty() {
+        Ok(())
+    } else {
+        Err(format!(
+            "method gtd misses the goals: {}",
+            misses.join("; ")
         ))
     }
 }
