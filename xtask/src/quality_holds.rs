@@ -261,7 +261,7 @@ pub fn run(scenes: u64) -> Result<HoldReport, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::quality::{GOAL_PRECISION, GOAL_RECALL};
+    use crate::quality::{GOAL_AUC, GOAL_PRECISION, GOAL_RECALL};
 
     /// The scene figures copied into gtd-scene are the gripper presets'.
     #[test]
@@ -282,15 +282,11 @@ mod tests {
     }
 
     /// Regression on small fixed hold scenes (so it runs in `cargo test --workspace`): method
-    /// `gtd` meets the precision, recall and board goals with each gripper. The AUC goal (0.99)
-    /// is not met on hold scenes (docs/QUALITY.md "Bouldering holds"): the test holds the AUC
-    /// to what it is now, so that a change that lowers it shows.
+    /// `gtd` meets every goal (precision, recall, no target on the board, AUC) with each
+    /// gripper.
     #[test]
     fn gtd_meets_the_goals_on_small_hold_scenes() {
-        for (gripper, half, auc_floor) in [
-            (HoldGripper::HubRobo, 0.17, 0.83),
-            (HoldGripper::Limbero, 0.32, 0.93),
-        ] {
+        for (gripper, half) in [(HoldGripper::HubRobo, 0.17), (HoldGripper::Limbero, 0.32)] {
             let mut total = HoldMetrics::default();
             for index in [1u64, 3] {
                 let spec = HoldSceneSpec {
@@ -325,7 +321,7 @@ mod tests {
                 total.recall()
             );
             assert_eq!(total.targets_on_floor, 0, "{gripper:?}");
-            assert!(total.auc() >= auc_floor, "{gripper:?}: AUC {}", total.auc());
+            assert!(total.auc() >= GOAL_AUC, "{gripper:?}: AUC {}", total.auc());
         }
     }
 }

@@ -90,12 +90,14 @@
 
 mod grid;
 mod params;
+mod reach;
 mod score;
 
 pub use params::{
     GraspParams, CONTACT_SLOPE_RAMP_DEG, DEFAULT_MIN_SEEN_SECTORS, DEFAULT_SECTORS,
     MAX_APPROACH_TILT_DEG, MAX_RINGS, MIN_CONTACT_SLOPE_DEG, RINGS_PER_OPEN_RADIUS,
 };
+pub use reach::spread_over_palm;
 pub use score::{
     smoothstep, GraspFit, GraspPose, GraspScore, GraspScorer, AXIS_MARGIN, CENTRING_DEPTH,
     MIN_NORMAL_POINTS,

@@ -321,8 +321,9 @@ impl Pipeline {
     /// The halo (m) a tile needs so that its interior equals the untiled run: the largest
     /// reach of any stage that reads points around an interior voxel (docs/METHOD.md "Tiles"):
     /// - matching: (mask half-width + 1) voxels;
-    /// - method `gtd` scoring: normal radius + query radius + 1 voxel (the axis point `o` lies
-    ///   within the normal radius of the pivot, the profile within the query radius of `o`);
+    /// - method `gtd` scoring: normal radius + query radius + palm radius + 1 voxel (the axis
+    ///   point `o` lies within the normal radius of the pivot, the profile within the query
+    ///   radius of `o`, and the spread over the palm reads scores within the palm radius);
     /// - method `gtd` ground: 2·⌈window/cell⌉·cell (erosion, then dilation) + 2 cells (the
     ///   bilinear neighbour and the cell's own width) + 1 voxel;
     /// - curvature (when on): radius + peak distance + 1 voxel (a peak within the peak
@@ -334,7 +335,8 @@ impl Pipeline {
         let cs = c.grid.voxel_size;
         let mut halo = (self.mask.half() as f64 + 1.0) * cs;
         if let Some(g) = &self.grasp {
-            halo = halo.max(g.normal_radius + g.query_radius() + cs);
+            // + the palm radius: the spread over the palm reads pivots that far.
+            halo = halo.max(g.normal_radius + g.query_radius() + g.palm_radius + cs);
         }
         if c.method == Method::Gtd {
             let cell = c.ground_cell();
@@ -701,7 +703,14 @@ impl Pipeline {
                 let scorer = GraspScorer::new(&terrain, params).map_err(stage_failed("grasp"))?;
                 let pivots: Vec<DVec3> = scores.iter().map(|s| grid.centre(s.index)).collect();
                 // Ground pivots are not scored, as in `Pipeline::run`.
-                let grasp = scorer.score_all_except(&pivots, &ground);
+                let mut grasp = scorer.score_all_except(&pivots, &ground);
+                // Graded across the palm's reach (docs/METHOD.md, "Graded graspability").
+                gtd_grasp::spread_over_palm(
+                    &pivots,
+                    &mut grasp,
+                    &ground,
+                    scorer.params().palm_radius,
+                );
                 for (s, g) in scores.iter_mut().zip(&grasp) {
                     s.graspability = g.graspability;
                 }
