@@ -112,13 +112,13 @@ pub fn config(method: Method) -> gtd_pipeline::Config {
     c
 }
 
-/// Runs `method` on `scene` and scores it against the labels.
-pub fn evaluate(scene: &LabelledScene, method: Method) -> Result<(Metrics, Detection), String> {
-    let c = config(method);
-    let threshold = c.matching.graspability_threshold;
-    let cs = c.grid.voxel_size;
-    let pipeline = Pipeline::new(c).map_err(|e| e.to_string())?;
-    let d = pipeline.run(&scene.points).map_err(|e| e.to_string())?;
+/// Each labelled point (input frame, graspable or not) scored by the nearest map voxel of `d`
+/// within 1.5 voxels of edge `cs` (ground voxels score 0): the samples of the AUC and TPR/FPR.
+pub(crate) fn score_labels(
+    d: &Detection,
+    labels: &[([f64; 3], bool)],
+    cs: f64,
+) -> Result<Vec<Sample>, String> {
     let positions: Vec<[f64; 3]> = d
         .scores
         .iter()
@@ -130,14 +130,23 @@ pub fn evaluate(scene: &LabelledScene, method: Method) -> Result<(Metrics, Detec
         .zip(&d.ground)
         .map(|(s, g)| if *g { 0.0 } else { s.graspability })
         .collect();
+    label_map_points(&positions, &scores, labels, 1.5 * cs).map_err(|e| e.to_string())
+}
+
+/// Runs `method` on `scene` and scores it against the labels.
+pub fn evaluate(scene: &LabelledScene, method: Method) -> Result<(Metrics, Detection), String> {
+    let c = config(method);
+    let threshold = c.matching.graspability_threshold;
+    let cs = c.grid.voxel_size;
+    let pipeline = Pipeline::new(c).map_err(|e| e.to_string())?;
+    let d = pipeline.run(&scene.points).map_err(|e| e.to_string())?;
     let labels: Vec<([f64; 3], bool)> = scene
         .points
         .iter()
         .zip(&scene.labels)
         .filter_map(|(p, l)| l.graspable().map(|g| (p.to_array(), g)))
         .collect();
-    let samples =
-        label_map_points(&positions, &scores, &labels, 1.5 * cs).map_err(|e| e.to_string())?;
+    let samples = score_labels(&d, &labels, cs)?;
 
     let nearest_label = |p: DVec3| -> Option<SurfaceLabel> {
         scene

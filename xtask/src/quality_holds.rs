@@ -15,11 +15,11 @@
 use std::fmt::Write as _;
 
 use glam::{DVec2, DVec3};
-use gtd_eval::{auc, label_map_points, Sample};
+use gtd_eval::{auc, Sample};
 use gtd_pipeline::{preset, Detection, Method, Pipeline};
 use gtd_scene::{hold_scene, HoldGripper, HoldLabel, HoldScene, HoldSceneSpec};
 
-use crate::quality::Metrics;
+use crate::quality::{score_labels, Metrics};
 
 /// A target finds a hold when its best voxel lies this close to the hold's top (3-D; to a bar's
 /// crest segment).
@@ -91,25 +91,13 @@ pub fn evaluate(scene: &HoldScene, method: Method) -> Result<(HoldMetrics, Detec
     let d = Pipeline::new(c)
         .and_then(|p| p.run(&scene.points))
         .map_err(|e| e.to_string())?;
-    let positions: Vec<[f64; 3]> = d
-        .scores
-        .iter()
-        .map(|s| d.frame.to_input(d.grid.centre(s.index)).to_array())
-        .collect();
-    let scores: Vec<f64> = d
-        .scores
-        .iter()
-        .zip(&d.ground)
-        .map(|(s, g)| if *g { 0.0 } else { s.graspability })
-        .collect();
     let labels: Vec<([f64; 3], bool)> = scene
         .points
         .iter()
         .zip(&scene.labels)
         .filter_map(|(p, l)| l.graspable().map(|g| (p.to_array(), g)))
         .collect();
-    let samples =
-        label_map_points(&positions, &scores, &labels, 1.5 * cs).map_err(|e| e.to_string())?;
+    let samples = score_labels(&d, &labels, cs)?;
     let core_radius = 0.5 * scene.spec.gripper.scale().palm_radius;
     let core_labels: Vec<([f64; 3], bool)> = scene
         .points
@@ -123,8 +111,7 @@ pub fn evaluate(scene: &HoldScene, method: Method) -> Result<(HoldMetrics, Detec
             None => None,
         })
         .collect();
-    let core_samples =
-        label_map_points(&positions, &scores, &core_labels, 1.5 * cs).map_err(|e| e.to_string())?;
+    let core_samples = score_labels(&d, &core_labels, cs)?;
 
     let nearest_label = |p: DVec3| -> Option<HoldLabel> {
         scene
