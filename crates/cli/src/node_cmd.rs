@@ -47,6 +47,9 @@ pub struct NodeArgs {
     /// "Up" direction in the input frame (forces the up rule).
     #[arg(long, value_name = "X,Y,Z", value_parser = crate::parse_vec3, allow_hyphen_values = true)]
     pub up: Option<[f64; 3]>,
+    /// ROS 2 distribution of the peers: the `ros_discovery_info` layout (`ros2 node list`).
+    #[arg(long, value_enum, default_value = "jazzy")]
+    pub ros_distro: crate::bag_cmd::DistroArg,
     /// No per-frame log lines (drops, errors and diagnostics are still logged).
     #[arg(short, long)]
     pub quiet: bool,
@@ -77,6 +80,10 @@ fn env_flag(name: &str) -> bool {
 pub fn run(a: &NodeArgs) -> Result<(), CliError> {
     let pipeline = Pipeline::new(node_config(a)?)?;
     let domain = std::env::var("ROS_DOMAIN_ID").ok();
+    let distro = match a.ros_distro {
+        crate::bag_cmd::DistroArg::Humble => gtd_ros::RosDistro::Humble,
+        crate::bag_cmd::DistroArg::Jazzy => gtd_ros::RosDistro::Jazzy,
+    };
     let options = NodeOptions {
         name: a.name.clone(),
         namespace: a.namespace.clone(),
@@ -87,6 +94,7 @@ pub fn run(a: &NodeArgs) -> Result<(), CliError> {
         // ROS 2 Humble's switch; Jazzy's ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST too.
         loopback_only: env_flag("ROS_LOCALHOST_ONLY")
             || std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").is_ok_and(|v| v == "LOCALHOST"),
+        ros_distro: distro,
         ..NodeOptions::default()
     };
     let stop = Arc::new(AtomicBool::new(false));
@@ -110,6 +118,16 @@ pub fn run(a: &NodeArgs) -> Result<(), CliError> {
         t.poses,
         t.tf,
         t.diagnostics
+    );
+    let g = node.graph();
+    eprintln!(
+        "gtd node: announced on ros_discovery_info ({} layout) as {}{}{} with {} reader(s) and {} writer(s)",
+        distro.name(),
+        a.namespace,
+        if a.namespace.ends_with('/') { "" } else { "/" },
+        a.name,
+        g.node_entities_info_seq.iter().map(|n| n.reader_gid_seq.len()).sum::<usize>(),
+        g.node_entities_info_seq.iter().map(|n| n.writer_gid_seq.len()).sum::<usize>(),
     );
     let quiet = a.quiet;
     let stats = node

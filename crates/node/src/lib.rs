@@ -17,6 +17,8 @@
 //!   worker through a one-item slot, so a slow detector drops stale frames instead of queueing
 //!   them; drops, malformed messages and per-frame latency are counted ([`Stats`]) and published
 //!   once a second as `diagnostic_msgs/msg/DiagnosticArray` on `/diagnostics`;
+//! - the node announced on `ros_discovery_info` with its readers and writers ([`graph`]), so
+//!   `ros2 node list` and `ros2 node info` show it;
 //! - a malformed message is reported with the field at fault ([`Event::Malformed`]) and
 //!   skipped; [`Node::run`] returns when its stop flag is set (the CLI sets it on SIGINT and
 //!   SIGTERM), after the worker finished its frame.
@@ -69,6 +71,7 @@
 
 pub mod diagnostics;
 mod error;
+pub mod graph;
 pub mod mapping;
 pub mod names;
 mod node;

@@ -8,16 +8,20 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use glam::DVec3;
 use gtd_pipeline::Pipeline;
 use gtd_ros::msg::{type_name, Header, Time};
-use gtd_ros::MarkerStyle;
+use gtd_ros::{MarkerStyle, RosDistro};
 use rustdds::mio1::{Events, Interest, Poll, Token};
 use rustdds::no_key::{DataReader, DataWriter};
 use rustdds::policy::{Durability, History, Reliability};
 use rustdds::{
-    DomainParticipant, DomainParticipantBuilder, QosPolicies, QosPolicyBuilder, TopicKind,
+    DomainParticipant, DomainParticipantBuilder, QosPolicies, QosPolicyBuilder, RTPSEntity,
+    TopicKind,
 };
 use serde::Serialize;
 
 use crate::diagnostics::{diagnostic_array, Stats, DIAGNOSTIC_ARRAY};
+use crate::graph::{
+    Gid, NodeEntitiesInfo, ParticipantEntitiesInfo, PARTICIPANT_ENTITIES_INFO, ROS_DISCOVERY_INFO,
+};
 use crate::mapping::{decode_cloud, frame_outputs, TERRAIN_FRAME_ID};
 use crate::names::{dds_topic, dds_type_name, expand_topic};
 use crate::raw::{CdrPayload, RawCdr};
@@ -45,6 +49,8 @@ pub struct NodeOptions {
     pub marker_style: MarkerStyle,
     /// Advertise and use the loopback interface only (same-host peers, e.g. tests).
     pub loopback_only: bool,
+    /// The distribution whose `rmw_dds_common` layout `ros_discovery_info` is written in.
+    pub ros_distro: RosDistro,
 }
 
 impl Default for NodeOptions {
@@ -59,6 +65,7 @@ impl Default for NodeOptions {
             diagnostics_period: Duration::from_secs(1),
             marker_style: MarkerStyle::default(),
             loopback_only: false,
+            ros_distro: RosDistro::Jazzy,
         }
     }
 }
@@ -170,6 +177,8 @@ pub struct Node {
     reader: DataReader<CdrPayload, RawCdr>,
     outputs: Writers,
     diagnostics: DataWriter<CdrPayload, RawCdr>,
+    discovery: DataWriter<CdrPayload, RawCdr>,
+    graph: ParticipantEntitiesInfo,
 }
 
 struct Writers {
@@ -194,6 +203,30 @@ fn reliable_qos(depth: i32) -> QosPolicies {
         .durability(Durability::Volatile)
         .history(History::KeepLast { depth })
         .build()
+}
+
+/// The `ros_discovery_info` writer, with rmw's QoS: reliable, transient local, keep last 1,
+/// so that a participant joining later gets the current graph.
+fn discovery_writer(p: &DomainParticipant) -> Result<DataWriter<CdrPayload, RawCdr>, NodeError> {
+    let qos = QosPolicyBuilder::new()
+        .reliability(Reliability::Reliable {
+            max_blocking_time: rustdds::Duration::from_millis(100),
+        })
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 })
+        .build();
+    let topic = p
+        .create_topic(
+            ROS_DISCOVERY_INFO.to_string(),
+            dds_type_name(PARTICIPANT_ENTITIES_INFO)?,
+            &qos,
+            TopicKind::NoKey,
+        )
+        .map_err(dds_err(format!("topic `{ROS_DISCOVERY_INFO}`")))?;
+    p.create_publisher(&qos)
+        .map_err(dds_err(format!("the publisher of `{ROS_DISCOVERY_INFO}`")))?
+        .create_datawriter_no_key::<CdrPayload, RawCdr>(&topic, Some(qos.clone()))
+        .map_err(dds_err(format!("the writer of `{ROS_DISCOVERY_INFO}`")))
 }
 
 /// The sensor-data QoS of ROS 2 (`rmw_qos_profile_sensor_data`): best effort, keep last 5.
@@ -260,6 +293,30 @@ impl Node {
             tf: writer(&topics.tf, type_name::TF_MESSAGE)?,
         };
         let diagnostics = writer(&topics.diagnostics, DIAGNOSTIC_ARRAY)?;
+        let gid = |guid: rustdds::GUID| Gid::new(guid.to_bytes(), options.ros_distro);
+        let graph = ParticipantEntitiesInfo {
+            gid: gid(participant.guid()),
+            node_entities_info_seq: vec![NodeEntitiesInfo {
+                node_namespace: options.namespace.clone(),
+                node_name: options.name.clone(),
+                reader_gid_seq: vec![gid(reader.guid())],
+                writer_gid_seq: [
+                    &outputs.map,
+                    &outputs.targets,
+                    &outputs.poses,
+                    &outputs.tf,
+                    &diagnostics,
+                ]
+                .iter()
+                .map(|w| gid(w.guid()))
+                .collect(),
+            }],
+        };
+        let discovery = discovery_writer(&participant)?;
+        publish(&discovery, &graph, ROS_DISCOVERY_INFO).map_err(|message| NodeError::Dds {
+            entity: format!("the first sample of `{ROS_DISCOVERY_INFO}`"),
+            message,
+        })?;
         Ok(Node {
             options,
             topics,
@@ -267,7 +324,15 @@ impl Node {
             reader,
             outputs,
             diagnostics,
+            discovery,
+            graph,
         })
+    }
+
+    /// What the node announces on `ros_discovery_info`: the participant, the node, its
+    /// readers and writers.
+    pub fn graph(&self) -> &ParticipantEntitiesInfo {
+        &self.graph
     }
 
     /// The node's topics.
@@ -294,6 +359,8 @@ impl Node {
             mut reader,
             outputs,
             diagnostics,
+            discovery,
+            graph,
         } = self;
         let stats = Mutex::new(Stats::default());
         let slot: Slot<Frame> = Slot::new();
@@ -390,6 +457,18 @@ impl Node {
                 .map_err(|_| NodeError::Worker("the detection thread panicked".into()));
             outcome.and(joined)
         });
+        // The node is gone: the participant announces no node (as rmw on node destruction)
+        // for the peers that outlive the participant's own lease.
+        let gone = ParticipantEntitiesInfo {
+            node_entities_info_seq: Vec::new(),
+            ..graph
+        };
+        if let Err(error) = publish(&discovery, &gone, ROS_DISCOVERY_INFO) {
+            log(&Event::Failed {
+                header: Header::default(),
+                error,
+            });
+        }
         drop(participant);
         result.map(|()| *lock(&stats))
     }
@@ -416,8 +495,14 @@ fn publish<T: Serialize>(
     topic: &str,
 ) -> Result<(), String> {
     let payload = gtd_ros::to_cdr(msg, topic).map_err(|e| e.to_string())?;
+    // ROS topics are absolute names under `rt/`; DDS-only topics (`ros_discovery_info`) as is.
+    let shown = if topic.starts_with('/') {
+        dds_topic(topic)
+    } else {
+        topic.to_string()
+    };
     w.write(CdrPayload(payload), None)
-        .map_err(|e| format!("publishing on {}: {e}", dds_topic(topic)))
+        .map_err(|e| format!("publishing on {shown}: {e}"))
 }
 
 fn worker_loop<L>(

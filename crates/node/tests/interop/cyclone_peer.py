@@ -16,7 +16,14 @@ publishes. Checks (each failure exits non-zero with the reason):
    reported by the node's log and its diagnostics;
 5. SIGINT stops the node cleanly (exit 0);
 6. with the default input QoS (ROS's sensor-data profile, best effort) a best-effort Cyclone
-   publisher is heard too, and SIGTERM stops the node cleanly.
+   publisher is heard too, and SIGTERM stops the node cleanly;
+7. graph presence (what `ros2 node list` / `ros2 node info` read): the node announces itself on
+   `ros_discovery_info` (rmw_dds_common/msg/ParticipantEntitiesInfo, transient local, received
+   by a reader created after the node) with its name and namespace; the participant GID is the
+   GUID of the participant Cyclone discovered, and the reader / writer GIDs are exactly the
+   GUIDs of the node's endpoints in Cyclone's DCPSSubscription / DCPSPublication builtin
+   topics; in Jazzy's layout (uint8[16]) for the first node and Humble's (char[24]) for the
+   second (`--ros-distro humble`).
 
 Usage: cyclone_peer.py --gtd BIN --cloud FILE.pcd --preset NAME --work DIR
 """
@@ -44,7 +51,9 @@ import numpy as np  # noqa: E402
 from cyclonedds.core import Policy, Qos  # noqa: E402
 from cyclonedds.domain import DomainParticipant  # noqa: E402
 from cyclonedds.idl import IdlStruct  # noqa: E402
-from cyclonedds.idl.types import float32, float64, int32, sequence, uint8, uint32  # noqa: E402
+from cyclonedds.builtin import (BuiltinDataReader, BuiltinTopicDcpsPublication,  # noqa: E402
+                                BuiltinTopicDcpsSubscription)
+from cyclonedds.idl.types import array, float32, float64, int32, sequence, uint8, uint32  # noqa: E402
 from cyclonedds.pub import DataWriter  # noqa: E402
 from cyclonedds.sub import DataReader  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
@@ -221,6 +230,46 @@ class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::Diagnost
 class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
     header: Header
     status: sequence[DiagnosticStatus]
+
+
+# rmw_dds_common: the graph information of `ros_discovery_info` (Jazzy: Gid is uint8[16];
+# Humble: char[24], which rosidl maps to uint8 too).
+@dataclass
+class GidJazzy(IdlStruct, typename="rmw_dds_common::msg::dds_::Gid_"):
+    data: array[uint8, 16]
+
+
+@dataclass
+class NodeEntitiesInfoJazzy(IdlStruct, typename="rmw_dds_common::msg::dds_::NodeEntitiesInfo_"):
+    node_namespace: str
+    node_name: str
+    reader_gid_seq: sequence[GidJazzy]
+    writer_gid_seq: sequence[GidJazzy]
+
+
+@dataclass
+class ParticipantEntitiesInfoJazzy(IdlStruct, typename="rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_"):
+    gid: GidJazzy
+    node_entities_info_seq: sequence[NodeEntitiesInfoJazzy]
+
+
+@dataclass
+class GidHumble(IdlStruct, typename="rmw_dds_common::msg::dds_::Gid_"):
+    data: array[uint8, 24]
+
+
+@dataclass
+class NodeEntitiesInfoHumble(IdlStruct, typename="rmw_dds_common::msg::dds_::NodeEntitiesInfo_"):
+    node_namespace: str
+    node_name: str
+    reader_gid_seq: sequence[GidHumble]
+    writer_gid_seq: sequence[GidHumble]
+
+
+@dataclass
+class ParticipantEntitiesInfoHumble(IdlStruct, typename="rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_"):
+    gid: GidHumble
+    node_entities_info_seq: sequence[NodeEntitiesInfoHumble]
 
 
 FLOAT32 = 7
@@ -417,6 +466,58 @@ class Peer:
         raise Failure(f"timed out after {timeout} s waiting for {what}")
 
 
+def check_graph(dp, info_type, gid_size, node, name, namespace, timeout=30):
+    """7: the node's `ros_discovery_info` against what Cyclone discovered of its endpoints."""
+    # rmw's QoS; a reader created now, after the node published: transient local must deliver.
+    qos = Qos(Policy.Reliability.Reliable(1_000_000_000), Policy.Durability.TransientLocal,
+              Policy.History.KeepLast(1))
+    reader = DataReader(dp, Topic(dp, "ros_discovery_info", info_type), qos=qos)
+    pubs = BuiltinDataReader(dp, BuiltinTopicDcpsPublication)
+    subs = BuiltinDataReader(dp, BuiltinTopicDcpsSubscription)
+    endpoints = {}
+    info = None
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        check(node.poll() is None, f"gtd node exited early with {node.returncode}")
+        for s in reader.take(N=100):
+            if isinstance(s, IdlStruct) and any(n.node_name == name for n in s.node_entities_info_seq):
+                info = s
+        for r, kind in ((pubs, "writer"), (subs, "reader")):
+            for e in r.take(N=1000):
+                if hasattr(e, "topic_name"):
+                    endpoints[e.key.bytes] = (kind, e.topic_name, e.participant_key.bytes)
+        if info is not None:
+            gid = bytes(info.gid.data)
+            ours = {k: v for k, v in endpoints.items() if v[2] == gid[:16]}
+            if sum(1 for v in ours.values() if v[1] != "ros_discovery_info") >= 6:
+                break
+        time.sleep(0.1)
+    check(info is not None, f"no ParticipantEntitiesInfo naming node `{name}` on ros_discovery_info "
+          f"within {timeout} s")
+    gid = bytes(info.gid.data)
+    check(len(gid) == gid_size and gid[16:] == bytes(gid_size - 16),
+          f"participant gid {gid.hex()}: not a GUID padded to {gid_size} bytes")
+    check(gid[12:16] == bytes([0, 0, 1, 0xC1]), f"participant gid {gid.hex()}: not a participant GUID")
+    check(len(info.node_entities_info_seq) == 1, f"{len(info.node_entities_info_seq)} nodes announced")
+    n = info.node_entities_info_seq[0]
+    check((n.node_namespace, n.node_name) == (namespace, name),
+          f"announced node {n.node_namespace!r} {n.node_name!r}, started as {namespace!r} {name!r}")
+    ours = {k: v for k, v in endpoints.items() if v[2] == gid[:16] and v[1] != "ros_discovery_info"}
+    for kind, seq in (("reader", n.reader_gid_seq), ("writer", n.writer_gid_seq)):
+        gids = [bytes(g.data) for g in seq]
+        check(all(len(g) == gid_size and g[16:] == bytes(gid_size - 16) for g in gids),
+              f"{kind} gids not GUIDs padded to {gid_size} bytes: {[g.hex() for g in gids]}")
+        announced = {g[:16] for g in gids}
+        discovered = {k for k, v in ours.items() if v[0] == kind}
+        check(announced == discovered and len(gids) == len(announced),
+              f"{kind} gids {sorted(g.hex() for g in announced)} are not the node's {kind}s Cyclone "
+              f"discovered: {sorted((ours[k][1], k.hex()) for k in discovered)}")
+    topics = sorted(ours[g[:16]][1] for g in (bytes(x.data) for x in n.writer_gid_seq))
+    log(f"ros_discovery_info ({gid_size}-byte gids): node {namespace.rstrip('/')}/{name}, "
+        f"{len(n.reader_gid_seq)} reader(s), {len(n.writer_gid_seq)} writer(s) = Cyclone's "
+        f"discovery ({', '.join(topics)})")
+
+
 def stamp_of(header):
     return (header.stamp.sec, header.stamp.nanosec)
 
@@ -457,6 +558,7 @@ def main():
         peer = Peer(domain)
         peer.wait_matched(node, 60)
         log("discovered gtd node: 1 writer and 5 readers matched")
+        check_graph(peer.dp, ParticipantEntitiesInfoJazzy, 16, node, "gtd", "/")
 
         # 1 + 2: one frame, compared with the file run.
         peer.points.write(cloud_message(xyz, 7, 123456789, frame_id))
@@ -568,14 +670,16 @@ def main():
         log(f"FAILED: {e}")
         return 1
     # 6: default (best-effort) input QoS, SIGTERM.
-    node = subprocess.Popen([a.gtd, "node", "--preset", a.preset, "-q"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, env=env)
+    node = subprocess.Popen([a.gtd, "node", "--preset", a.preset, "-q", "--ros-distro", "humble"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     try:
         peer.points = DataWriter(peer.dp, Topic(peer.dp, "rt/points", PointCloud2),
                                  qos=Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1)))
         for k in peer.got:
             peer.got[k].clear()
         peer.wait_matched(node, 60)
+        # A participant of its own: its `rmw_dds_common` types are Humble's.
+        check_graph(DomainParticipant(domain), ParticipantEntitiesInfoHumble, 24, node, "gtd", "/")
         # Best effort may lose a fragment of a large sample: resend until a map comes back.
         sent = 0
         end = time.monotonic() + a.timeout
