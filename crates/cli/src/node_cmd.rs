@@ -16,7 +16,9 @@ use crate::CliError;
     after_help = "Subscribes --input (sensor_msgs/PointCloud2) and publishes ~/graspability_map (PointCloud2), \
 ~/targets (MarkerArray), ~/target_poses (PoseArray), /tf (input frame -> gtd_terrain) and /diagnostics \
 (DiagnosticArray, once a second), stamped with the input's header. The domain is ROS_DOMAIN_ID; \
-ROS_LOCALHOST_ONLY=1 keeps it on the loopback interface. Stops cleanly on SIGINT/SIGTERM.\n\nExample:\n  \
+ROS_LOCALHOST_ONLY=1 keeps it on the loopback interface. Announced on ros_discovery_info (ros2 node list); \
+every `gtd config` key is a parameter (ros2 param list/get/set /gtd; a set is validated as a config file \
+and applies from the next frame). Stops cleanly on SIGINT/SIGTERM.\n\nExample:\n  \
 ROS_DOMAIN_ID=0 gtd node --preset scenario4-prescan --input /merged_cloud"
 )]
 pub struct NodeArgs {

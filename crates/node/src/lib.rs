@@ -19,6 +19,9 @@
 //!   once a second as `diagnostic_msgs/msg/DiagnosticArray` on `/diagnostics`;
 //! - the node announced on `ros_discovery_info` with its readers and writers ([`graph`]), so
 //!   `ros2 node list` and `ros2 node info` show it;
+//! - every detection config key a ROS 2 parameter ([`params`]): `list_parameters`,
+//!   `get_parameters`, `get_parameter_types`, `set_parameters` (validated as a config file,
+//!   applied from the next frame);
 //! - a malformed message is reported with the field at fault ([`Event::Malformed`]) and
 //!   skipped; [`Node::run`] returns when its stop flag is set (the CLI sets it on SIGINT and
 //!   SIGTERM), after the worker finished its frame.
@@ -75,6 +78,7 @@ pub mod graph;
 pub mod mapping;
 pub mod names;
 mod node;
+pub mod params;
 pub mod raw;
 mod slot;
 

@@ -24,6 +24,10 @@ use crate::graph::{
 };
 use crate::mapping::{decode_cloud, frame_outputs, TERRAIN_FRAME_ID};
 use crate::names::{dds_topic, dds_type_name, expand_topic};
+use crate::params::{
+    ListParametersRequest, NamesRequest, Parameters, SetParametersRequest, SetParametersResult,
+    MAX_REQUEST_ITEMS,
+};
 use crate::raw::{CdrPayload, RawCdr};
 use crate::slot::{Slot, Take};
 use crate::NodeError;
@@ -179,6 +183,44 @@ pub struct Node {
     diagnostics: DataWriter<CdrPayload, RawCdr>,
     discovery: DataWriter<CdrPayload, RawCdr>,
     graph: ParticipantEntitiesInfo,
+    services: Vec<Service>,
+}
+
+/// The parameter services (rcl_interfaces/srv/...), in [`SERVICES`]' order.
+const SERVICES: [(&str, &str); 4] = [
+    ("list_parameters", "ListParameters"),
+    ("get_parameters", "GetParameters"),
+    ("get_parameter_types", "GetParameterTypes"),
+    ("set_parameters", "SetParameters"),
+];
+
+/// One service: its request reader and reply writer.
+struct Service {
+    index: usize,
+    name: String,
+    requests: DataReader<CdrPayload, RawCdr>,
+    replies: DataWriter<CdrPayload, RawCdr>,
+}
+
+/// rmw_cyclonedds_cpp's request header, ahead of the request and repeated in the reply.
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize)]
+struct RequestHeader {
+    /// The last 8 bytes of the client's GUID.
+    client: [u8; 8],
+    /// The client's sequence number.
+    seq: i64,
+}
+
+#[derive(serde::Deserialize)]
+struct Request<T> {
+    header: RequestHeader,
+    body: T,
+}
+
+#[derive(Serialize)]
+struct Reply<T> {
+    header: RequestHeader,
+    body: T,
 }
 
 struct Writers {
@@ -293,13 +335,50 @@ impl Node {
             tf: writer(&topics.tf, type_name::TF_MESSAGE)?,
         };
         let diagnostics = writer(&topics.diagnostics, DIAGNOSTIC_ARRAY)?;
+        let node_fqn = expand_topic("~", &options.name, &options.namespace)?;
+        let srv_qos = reliable_qos(10);
+        let mut services = Vec::new();
+        for (index, (service, ty)) in SERVICES.iter().enumerate() {
+            let rq = format!("rq{node_fqn}/{service}Request");
+            let rr = format!("rr{node_fqn}/{service}Reply");
+            let make_topic = |name: &str, suffix: &str| {
+                participant
+                    .create_topic(
+                        name.to_string(),
+                        format!("rcl_interfaces::srv::dds_::{ty}_{suffix}_"),
+                        &srv_qos,
+                        TopicKind::NoKey,
+                    )
+                    .map_err(dds_err(format!("topic `{name}`")))
+            };
+            let requests = subscriber
+                .create_datareader_no_key::<CdrPayload, RawCdr>(
+                    &make_topic(&rq, "Request")?,
+                    Some(srv_qos.clone()),
+                )
+                .map_err(dds_err(format!("the reader of `{rq}`")))?;
+            let replies = publisher
+                .create_datawriter_no_key::<CdrPayload, RawCdr>(
+                    &make_topic(&rr, "Response")?,
+                    Some(srv_qos.clone()),
+                )
+                .map_err(dds_err(format!("the writer of `{rr}`")))?;
+            services.push(Service {
+                index,
+                name: format!("{node_fqn}/{service}"),
+                requests,
+                replies,
+            });
+        }
         let gid = |guid: rustdds::GUID| Gid::new(guid.to_bytes(), options.ros_distro);
         let graph = ParticipantEntitiesInfo {
             gid: gid(participant.guid()),
             node_entities_info_seq: vec![NodeEntitiesInfo {
                 node_namespace: options.namespace.clone(),
                 node_name: options.name.clone(),
-                reader_gid_seq: vec![gid(reader.guid())],
+                reader_gid_seq: std::iter::once(gid(reader.guid()))
+                    .chain(services.iter().map(|s| gid(s.requests.guid())))
+                    .collect(),
                 writer_gid_seq: [
                     &outputs.map,
                     &outputs.targets,
@@ -307,7 +386,8 @@ impl Node {
                     &outputs.tf,
                     &diagnostics,
                 ]
-                .iter()
+                .into_iter()
+                .chain(services.iter().map(|s| &s.replies))
                 .map(|w| gid(w.guid()))
                 .collect(),
             }],
@@ -326,6 +406,7 @@ impl Node {
             diagnostics,
             discovery,
             graph,
+            services,
         })
     }
 
@@ -361,7 +442,10 @@ impl Node {
             diagnostics,
             discovery,
             graph,
+            mut services,
         } = self;
+        let params = Mutex::new(Parameters::new(pipeline.config().clone()));
+        let pending: Mutex<Option<Pipeline>> = Mutex::new(None);
         let stats = Mutex::new(Stats::default());
         let slot: Slot<Frame> = Slot::new();
         let input_name = dds_topic(&topics.input);
@@ -373,11 +457,16 @@ impl Node {
         poll.registry()
             .register(&mut reader, Token(0), Interest::READABLE)
             .map_err(poll_err)?;
+        for (i, s) in services.iter_mut().enumerate() {
+            poll.registry()
+                .register(&mut s.requests, Token(1 + i), Interest::READABLE)
+                .map_err(poll_err)?;
+        }
         let result = std::thread::scope(|scope| {
             let worker = std::thread::Builder::new()
                 .name("gtd-detect".into())
                 .spawn_scoped(scope, || {
-                    worker_loop(&pipeline, &outputs, &options, &slot, &stats, &log)
+                    worker_loop(pipeline, &pending, &outputs, &options, &slot, &stats, &log)
                 })
                 .map_err(|e| NodeError::Worker(e.to_string()))?;
             let mut events = Events::with_capacity(8);
@@ -432,6 +521,9 @@ impl Node {
                         }
                     }
                 }
+                for s in &mut services {
+                    serve(s, &params, &pending, &log);
+                }
                 if Instant::now() >= next_report {
                     next_report += options.diagnostics_period;
                     let now = *lock(&stats);
@@ -474,8 +566,8 @@ impl Node {
     }
 }
 
-fn lock(stats: &Mutex<Stats>) -> std::sync::MutexGuard<'_, Stats> {
-    stats.lock().unwrap_or_else(PoisonError::into_inner)
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
 /// The wall clock as a ROS time (the diagnostics stamp).
@@ -505,8 +597,102 @@ fn publish<T: Serialize>(
         .map_err(|e| format!("publishing on {shown}: {e}"))
 }
 
+/// Answers the requests waiting on service `s`.
+fn serve<L>(s: &mut Service, params: &Mutex<Parameters>, pending: &Mutex<Option<Pipeline>>, log: &L)
+where
+    L: Fn(&Event),
+{
+    loop {
+        let sample = match s.requests.take_next_sample() {
+            Ok(Some(x)) => x.into_value(),
+            Ok(None) => return,
+            Err(e) => {
+                log(&Event::Malformed {
+                    error: format!("{} request: {e}", s.name),
+                });
+                continue;
+            }
+        };
+        let what = format!("{} request", s.name);
+        let reply = match s.index {
+            0 => decode::<ListParametersRequest>(&sample.0, &what).and_then(|r| {
+                let list = lock(params).list(&r.body);
+                encode(r.header, &list, &what)
+            }),
+            1 => decode::<NamesRequest>(&sample.0, &what).and_then(|r| {
+                let values = lock(params).get(&r.body.names);
+                encode(r.header, &values, &what)
+            }),
+            2 => decode::<NamesRequest>(&sample.0, &what).and_then(|r| {
+                let types = lock(params).types(&r.body.names);
+                encode(r.header, &types, &what)
+            }),
+            _ => decode::<SetParametersRequest>(&sample.0, &what).and_then(|r| {
+                let results = set_parameters(&r.body, params, pending);
+                encode(r.header, &results, &what)
+            }),
+        };
+        let sent = reply.and_then(|payload| {
+            s.replies
+                .write(CdrPayload(payload), None)
+                .map_err(|e| format!("replying on {}: {e}", s.name))
+        });
+        if let Err(error) = sent {
+            log(&Event::Malformed { error });
+        }
+    }
+}
+
+fn decode<T: serde::de::DeserializeOwned>(
+    payload: &[u8],
+    what: &str,
+) -> Result<Request<T>, String> {
+    gtd_ros::from_cdr_owned(payload, what).map_err(|e| e.to_string())
+}
+
+fn encode<T: Serialize>(header: RequestHeader, body: &T, what: &str) -> Result<Vec<u8>, String> {
+    gtd_ros::to_cdr(&Reply { header, body }, what).map_err(|e| e.to_string())
+}
+
+/// `set_parameters`: each parameter validated and applied on its own, in order; an accepted
+/// one replaces the pipeline the worker takes before its next frame.
+fn set_parameters(
+    req: &SetParametersRequest,
+    params: &Mutex<Parameters>,
+    pending: &Mutex<Option<Pipeline>>,
+) -> Vec<SetParametersResult> {
+    req.parameters
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            if i >= MAX_REQUEST_ITEMS {
+                return SetParametersResult {
+                    successful: false,
+                    reason: format!("more than {MAX_REQUEST_ITEMS} parameters in one request"),
+                };
+            }
+            let mut current = lock(params);
+            match current.with(p) {
+                Ok((next, pipeline)) => {
+                    *current = next;
+                    *pending.lock().unwrap_or_else(PoisonError::into_inner) = Some(pipeline);
+                    SetParametersResult {
+                        successful: true,
+                        reason: String::new(),
+                    }
+                }
+                Err(reason) => SetParametersResult {
+                    successful: false,
+                    reason,
+                },
+            }
+        })
+        .collect()
+}
+
 fn worker_loop<L>(
-    pipeline: &Pipeline,
+    mut pipeline: Pipeline,
+    pending: &Mutex<Option<Pipeline>>,
     w: &Writers,
     options: &NodeOptions,
     slot: &Slot<Frame>,
@@ -522,6 +708,13 @@ fn worker_loop<L>(
             Take::Empty => continue,
             Take::Closed => return,
         };
+        if let Some(p) = pending
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take()
+        {
+            pipeline = p;
+        }
         let start = Instant::now();
         let detection = match pipeline.run(&frame.points) {
             Ok(d) => d,

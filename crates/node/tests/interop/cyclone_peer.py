@@ -23,7 +23,13 @@ publishes. Checks (each failure exits non-zero with the reason):
    GUID of the participant Cyclone discovered, and the reader / writer GIDs are exactly the
    GUIDs of the node's endpoints in Cyclone's DCPSSubscription / DCPSPublication builtin
    topics; in Jazzy's layout (uint8[16]) for the first node and Humble's (char[24]) for the
-   second (`--ros-distro humble`).
+   second (`--ros-distro humble`);
+8. parameters over the rcl_interfaces services with rmw_cyclonedds_cpp's request header
+   (`rq/gtd/<service>Request`, `rr/gtd/<service>Reply`): list_parameters names every config
+   key, get_parameters and get_parameter_types type them, a valid set_parameters shows in the
+   next published frame, an invalid value is refused with the validation's reason and changes
+   nothing, an unknown name, a wrong type and a request claiming 2^31 names get errors (or no
+   reply) and the node keeps answering.
 
 Usage: cyclone_peer.py --gtd BIN --cloud FILE.pcd --preset NAME --work DIR
 """
@@ -53,7 +59,7 @@ from cyclonedds.domain import DomainParticipant  # noqa: E402
 from cyclonedds.idl import IdlStruct  # noqa: E402
 from cyclonedds.builtin import (BuiltinDataReader, BuiltinTopicDcpsPublication,  # noqa: E402
                                 BuiltinTopicDcpsSubscription)
-from cyclonedds.idl.types import array, float32, float64, int32, sequence, uint8, uint32  # noqa: E402
+from cyclonedds.idl.types import array, float32, float64, int32, int64, sequence, uint8, uint32, uint64  # noqa: E402
 from cyclonedds.pub import DataWriter  # noqa: E402
 from cyclonedds.sub import DataReader  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
@@ -270,6 +276,234 @@ class NodeEntitiesInfoHumble(IdlStruct, typename="rmw_dds_common::msg::dds_::Nod
 class ParticipantEntitiesInfoHumble(IdlStruct, typename="rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_"):
     gid: GidHumble
     node_entities_info_seq: sequence[NodeEntitiesInfoHumble]
+
+
+# rcl_interfaces services. rmw_cyclonedds_cpp puts a request header (the last 8 bytes of the
+# client's GUID, a 64-bit sequence number) ahead of each request and reply: here as two fields.
+@dataclass
+class ParameterValue(IdlStruct, typename="rcl_interfaces::msg::dds_::ParameterValue_"):
+    type: uint8
+    bool_value: bool
+    integer_value: int64
+    double_value: float64
+    string_value: str
+    byte_array_value: sequence[uint8]
+    bool_array_value: sequence[bool]
+    integer_array_value: sequence[int64]
+    double_array_value: sequence[float64]
+    string_array_value: sequence[str]
+
+
+def pvalue(kind, **kw):
+    v = ParameterValue(kind, False, 0, 0.0, "", [], [], [], [], [])
+    for k, x in kw.items():
+        setattr(v, k, x)
+    return v
+
+
+@dataclass
+class Parameter(IdlStruct, typename="rcl_interfaces::msg::dds_::Parameter_"):
+    name: str
+    value: ParameterValue
+
+
+@dataclass
+class SetParametersResult(IdlStruct, typename="rcl_interfaces::msg::dds_::SetParametersResult_"):
+    successful: bool
+    reason: str
+
+
+@dataclass
+class ListParametersRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::ListParameters_Request_"):
+    client: array[uint8, 8]
+    seq: int64
+    prefixes: sequence[str]
+    depth: uint64
+
+
+@dataclass
+class ListParametersResponse(IdlStruct, typename="rcl_interfaces::srv::dds_::ListParameters_Response_"):
+    client: array[uint8, 8]
+    seq: int64
+    names: sequence[str]
+    prefixes: sequence[str]
+
+
+@dataclass
+class GetParametersRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::GetParameters_Request_"):
+    client: array[uint8, 8]
+    seq: int64
+    names: sequence[str]
+
+
+@dataclass
+class GetParametersResponse(IdlStruct, typename="rcl_interfaces::srv::dds_::GetParameters_Response_"):
+    client: array[uint8, 8]
+    seq: int64
+    values: sequence[ParameterValue]
+
+
+@dataclass
+class GetParameterTypesRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::GetParameterTypes_Request_"):
+    client: array[uint8, 8]
+    seq: int64
+    names: sequence[str]
+
+
+@dataclass
+class GetParameterTypesResponse(IdlStruct, typename="rcl_interfaces::srv::dds_::GetParameterTypes_Response_"):
+    client: array[uint8, 8]
+    seq: int64
+    types: sequence[uint8]
+
+
+@dataclass
+class SetParametersRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::SetParameters_Request_"):
+    client: array[uint8, 8]
+    seq: int64
+    parameters: sequence[Parameter]
+
+
+@dataclass
+class SetParametersResponse(IdlStruct, typename="rcl_interfaces::srv::dds_::SetParameters_Response_"):
+    client: array[uint8, 8]
+    seq: int64
+    results: sequence[SetParametersResult]
+
+
+@dataclass
+class HugeGetParametersRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::GetParameters_Request_"):
+    client: array[uint8, 8]
+    seq: int64
+    claimed_names: uint32
+    tail: array[uint8, 8]
+
+
+P_BOOL, P_INTEGER, P_DOUBLE, P_STRING = 1, 2, 3, 4
+CLIENT = [0x67, 0x74, 0x64, 0x74, 0x65, 0x73, 0x74, 0x31]
+
+
+class ParamClient:
+    SERVICES = {
+        "list_parameters": (ListParametersRequest, ListParametersResponse),
+        "get_parameters": (GetParametersRequest, GetParametersResponse),
+        "get_parameter_types": (GetParameterTypesRequest, GetParameterTypesResponse),
+        "set_parameters": (SetParametersRequest, SetParametersResponse),
+    }
+
+    def __init__(self, dp, node_fqn):
+        qos = Qos(Policy.Reliability.Reliable(1_000_000_000), Policy.History.KeepLast(10))
+        self.ends = {}
+        for srv, (rq, rr) in self.SERVICES.items():
+            self.ends[srv] = (DataWriter(dp, Topic(dp, f"rq{node_fqn}/{srv}Request", rq), qos=qos),
+                              DataReader(dp, Topic(dp, f"rr{node_fqn}/{srv}Reply", rr), qos=qos), rq)
+        self.seq = 0
+
+    def wait_matched(self, node, timeout):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            check(node.poll() is None, f"gtd node exited early with {node.returncode}")
+            if all(w.get_publication_matched_status().current_count >= 1
+                   and r.get_subscription_matched_status().current_count >= 1
+                   for w, r, _ in self.ends.values()):
+                return
+            time.sleep(0.1)
+        raise Failure(f"parameter services not matched within {timeout} s")
+
+    def call(self, srv, node, *args, timeout=10, raw=None):
+        w, r, rq = self.ends[srv]
+        self.seq += 1
+        if raw is None:
+            w.write(rq(CLIENT, self.seq, *args))
+        else:
+            write(w, raw(self.seq))
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            for s in r.take(N=10):
+                if isinstance(s, IdlStruct) and s.seq == self.seq:
+                    check(list(s.client) == CLIENT, f"{srv}: reply header {list(s.client)} is not the request's")
+                    return s
+            check(node.poll() is None, f"gtd node exited with {node.returncode} during {srv}")
+            time.sleep(0.02)
+        return None
+
+
+def check_parameters(peer, node, gtd, preset, frame_id, xyz, ref_targets, timeout):
+    """8: list / get / types / set (valid, invalid, hostile) from Cyclone."""
+    c = ParamClient(peer.dp, "/gtd")
+    c.wait_matched(node, 30)
+    keys = subprocess.run([gtd, "config", "--preset", preset], capture_output=True, text=True, check=True).stdout
+    config_keys = set()
+    section = ""
+    for line in keys.splitlines():
+        line = line.strip()
+        if line.startswith("["):
+            section = line.strip("[]") + "."
+        elif "=" in line and not line.startswith("#"):
+            config_keys.add(section + line.split("=")[0].strip())
+    names = c.call("list_parameters", node, [], 0)
+    check(names is not None, "list_parameters: no reply")
+    check(set(names.names) == config_keys,
+          f"list_parameters: {sorted(set(names.names) ^ config_keys)} differ from `gtd config`'s keys")
+    got = c.call("get_parameters", node, ["matching.graspability_threshold", "matching.tsv", "method", "no.such"])
+    v = got.values
+    check([x.type for x in v] == [P_DOUBLE, P_INTEGER, P_STRING, 0]
+          and v[0].double_value == 0.8 and v[1].integer_value == 120 and v[2].string_value == "gtd",
+          f"get_parameters: {v}")
+    types = c.call("get_parameter_types", node, ["curvature.enabled", "orientation.up"]).types
+    check(list(types) == [P_BOOL, 8], f"get_parameter_types: {list(types)}")
+    log(f"list_parameters: {len(names.names)} names = `gtd config`'s keys; get_parameters / "
+        f"get_parameter_types typed (threshold 0.8 double, tsv 120 integer)")
+
+    def set_(name, value):
+        r = c.call("set_parameters", node, [Parameter(name, value)])
+        check(r is not None and len(r.results) == 1, f"set_parameters {name}: {r}")
+        return r.results[0]
+
+    bad = set_("grid.voxel_size", pvalue(P_DOUBLE, double_value=-0.01))
+    check(not bad.successful and "voxel_size" in bad.reason, f"invalid voxel size accepted or unexplained: {bad}")
+    unknown = set_("no.such", pvalue(P_DOUBLE, double_value=1.0))
+    check(not unknown.successful and "not declared" in unknown.reason, f"unknown name: {unknown}")
+    wrong = set_("matching.tsv", pvalue(P_STRING, string_value="many"))
+    check(not wrong.successful and "type" in wrong.reason, f"wrong type: {wrong}")
+    ro = set_("preset", pvalue(P_STRING, string_value="scenario1"))
+    check(not ro.successful and "read-only" in ro.reason, f"preset: {ro}")
+    # A request claiming 2^31 names in a few bytes (a type of that name with this layout, from a
+    # participant of its own): no reply, and the node keeps running.
+    hostile_dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    hw = DataWriter(hostile_dp, Topic(hostile_dp, "rq/gtd/get_parametersRequest", HugeGetParametersRequest),
+                    qos=Qos(Policy.Reliability.Reliable(1_000_000_000), Policy.History.KeepLast(10)))
+    end = time.monotonic() + 30
+    while hw.get_publication_matched_status().current_count < 1 and time.monotonic() < end:
+        time.sleep(0.05)
+    c.seq += 1
+    hw.write(HugeGetParametersRequest(CLIENT, c.seq, 2**31, [0] * 8))
+    huge = c.call("get_parameters", node, ["grid.voxel_size"])
+    check(huge is not None and huge.seq == c.seq, "no reply after the huge request")
+    _, r, _ = c.ends["get_parameters"]
+    check(not any(isinstance(x, IdlStruct) and x.seq == c.seq - 1 for x in r.take(N=10)),
+          "the huge request was answered")
+    still = c.call("get_parameters", node, ["grid.voxel_size"])
+    check(still is not None and still.values[0].double_value == 0.01,
+          f"after the refused sets grid.voxel_size is {still}")
+    log(f"refused with reasons: voxel_size -0.01 ({bad.reason!r}); unknown ({unknown.reason!r}); "
+        f"wrong type ({wrong.reason!r}); preset read-only; a request claiming 2^31 names "
+        f"unanswered; the node still answers")
+
+    ok = set_("matching.graspability_threshold", pvalue(P_DOUBLE, double_value=0.95))
+    check(ok.successful, f"valid set refused: {ok}")
+    now = c.call("get_parameters", node, ["matching.graspability_threshold"]).values[0].double_value
+    check(now == 0.95, f"graspability_threshold reads {now} after the set")
+    for k in peer.got:
+        peer.got[k].clear()
+    peer.points.write(cloud_message(xyz, 300, 0, frame_id))
+    peer.wait_for(lambda: any(stamp_of(x.header) == (300, 0) for x in peer.got["poses"]),
+                  "the frame after the set", node, timeout)
+    poses = next(x for x in peer.got["poses"] if stamp_of(x.header) == (300, 0)).poses
+    check(len(poses) < len(ref_targets),
+          f"graspability_threshold 0.95: {len(poses)} targets, as many as at 0.8 ({len(ref_targets)})")
+    log(f"set matching.graspability_threshold 0.8 -> 0.95: the next frame has {len(poses)} targets "
+        f"(was {len(ref_targets)})")
 
 
 FLOAT32 = 7
@@ -636,6 +870,8 @@ def main():
         log(f"burst: {a.frames} sent, {processed_burst} processed, {dropped} dropped for a newer frame, "
             f"latency mean {v['latency_mean_ms']} ms, max {v['latency_max_ms']} ms, "
             f"detect {v['detect_last_ms']} ms")
+        check_parameters(peer, node, a.gtd, a.preset, frame_id, xyz, ref_targets, a.timeout)
+        processed_burst += 1
     except Failure as e:
         node.send_signal(signal.SIGINT)
         node.wait(30)
@@ -658,13 +894,16 @@ def main():
     text = open(node_log_path).read()
     try:
         check(rc == 0, f"gtd node exited with {rc} on SIGINT")
-        bad_lines = [ln for ln in text.splitlines() if "skipped a malformed message" in ln]
+        bad_lines = [ln for ln in text.splitlines() if "skipped a malformed message: /points" in ln]
+        bad_requests = [ln for ln in text.splitlines() if "skipped a malformed message: /gtd/get_parameters" in ln]
+        check(len(bad_requests) == 1, f"the huge request is not logged once: {bad_requests}")
         check(len(bad_lines) == 1 and "point_step" in bad_lines[0] and "message 1" in bad_lines[0],
               f"the malformed message is not logged once with its field: {bad_lines}")
         lat = [float(x) for x in re.findall(r"latency ([0-9.]+) ms", text)]
         check(len(lat) == 1 + processed_burst, f"{len(lat)} latency lines for {1 + processed_burst} frames")
         log("latency per processed frame [ms]: " + " ".join(f"{x:.1f}" for x in lat))
         log(f"node log: {bad_lines[0].strip()}")
+        log(f"node log: {bad_requests[0].strip()}")
     except Failure as e:
         sys.stdout.write(text)
         log(f"FAILED: {e}")

@@ -1,0 +1,406 @@
+//! ROS 2 parameters of the node: every key of the detection [`Config`] (as `gtd config` prints
+//! them, dotted: `matching.graspability_threshold`), typed by its value, over the
+//! `rcl_interfaces` services `list_parameters`, `get_parameters`, `get_parameter_types` and
+//! `set_parameters`.
+//!
+//! A set is validated as a config file is: the new value replaces the key in the current
+//! config's TOML tree, the tree is read back as a [`Config`] and validated, and the
+//! [`Pipeline`] is built from it; any failure is the `reason` of an unsuccessful
+//! `SetParametersResult` and nothing changes. `preset` is read-only (the values in effect are
+//! the parameters).
+//!
+//! On the wire (rmw_cyclonedds_cpp's convention): requests on `rq/<node>/<service>Request`,
+//! replies on `rr/<node>/<service>Reply`, each sample's CDR body starting with a 16-byte
+//! request header (the last 8 bytes of the client's GUID, a 64-bit sequence number) that the
+//! reply repeats.
+
+use gtd_pipeline::{Config, Pipeline};
+use serde::{Deserialize, Serialize};
+
+/// Most names or parameters answered in one request (a longer request is refused).
+pub const MAX_REQUEST_ITEMS: usize = 1024;
+
+/// `rcl_interfaces/msg/ParameterType` constants.
+pub mod kind {
+    /// Not set (also: an unknown name in `get_parameters`).
+    pub const NOT_SET: u8 = 0;
+    /// bool.
+    pub const BOOL: u8 = 1;
+    /// int64.
+    pub const INTEGER: u8 = 2;
+    /// float64.
+    pub const DOUBLE: u8 = 3;
+    /// string.
+    pub const STRING: u8 = 4;
+    /// byte[].
+    pub const BYTE_ARRAY: u8 = 5;
+    /// bool[].
+    pub const BOOL_ARRAY: u8 = 6;
+    /// int64[].
+    pub const INTEGER_ARRAY: u8 = 7;
+    /// float64[].
+    pub const DOUBLE_ARRAY: u8 = 8;
+    /// string[].
+    pub const STRING_ARRAY: u8 = 9;
+
+    /// The name rcl gives a type.
+    pub fn name(t: u8) -> &'static str {
+        match t {
+            NOT_SET => "not set",
+            BOOL => "bool",
+            INTEGER => "integer",
+            DOUBLE => "double",
+            STRING => "string",
+            BYTE_ARRAY => "byte_array",
+            BOOL_ARRAY => "bool_array",
+            INTEGER_ARRAY => "integer_array",
+            DOUBLE_ARRAY => "double_array",
+            STRING_ARRAY => "string_array",
+            _ => "unknown type",
+        }
+    }
+}
+
+/// `rcl_interfaces/msg/ParameterValue`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct ParameterValue {
+    /// One of [`kind`].
+    #[serde(rename = "type")]
+    pub kind: u8,
+    /// bool.
+    pub bool_value: bool,
+    /// int64.
+    pub integer_value: i64,
+    /// float64.
+    pub double_value: f64,
+    /// string.
+    pub string_value: String,
+    /// byte[].
+    #[serde(with = "serde_bytes")]
+    pub byte_array_value: Vec<u8>,
+    /// bool[].
+    pub bool_array_value: Vec<bool>,
+    /// int64[].
+    pub integer_array_value: Vec<i64>,
+    /// float64[].
+    pub double_array_value: Vec<f64>,
+    /// string[].
+    pub string_array_value: Vec<String>,
+}
+
+/// `rcl_interfaces/msg/Parameter`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Parameter {
+    /// Name.
+    pub name: String,
+    /// Value.
+    pub value: ParameterValue,
+}
+
+/// `rcl_interfaces/msg/SetParametersResult`.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct SetParametersResult {
+    /// Whether the value was accepted.
+    pub successful: bool,
+    /// Why not.
+    pub reason: String,
+}
+
+/// `rcl_interfaces/srv/ListParameters` request.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct ListParametersRequest {
+    /// Only names under these prefixes (all when empty).
+    pub prefixes: Vec<String>,
+    /// Depth (0: unlimited), counted in `.`-separated levels.
+    pub depth: u64,
+}
+
+/// `rcl_interfaces/msg/ListParametersResult`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct ListParametersResult {
+    /// Names.
+    pub names: Vec<String>,
+    /// Their prefixes.
+    pub prefixes: Vec<String>,
+}
+
+/// `rcl_interfaces/srv/GetParameters` request (and `GetParameterTypes`'s).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct NamesRequest {
+    /// Names asked for.
+    pub names: Vec<String>,
+}
+
+/// `rcl_interfaces/srv/SetParameters` request.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct SetParametersRequest {
+    /// Values to set, each on its own.
+    pub parameters: Vec<Parameter>,
+}
+
+/// The node's parameters: the config in effect.
+#[derive(Debug, Clone)]
+pub struct Parameters {
+    config: Config,
+    /// Dotted key and value, in `gtd config`'s order.
+    values: Vec<(String, ParameterValue)>,
+}
+
+fn leaves(prefix: &str, v: &toml::Value, out: &mut Vec<(String, toml::Value)>) {
+    if let toml::Value::Table(t) = v {
+        for (k, child) in t {
+            let name = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            leaves(&name, child, out);
+        }
+    } else {
+        out.push((prefix.to_string(), v.clone()));
+    }
+}
+
+fn to_param(v: &toml::Value) -> Option<ParameterValue> {
+    let mut p = ParameterValue::default();
+    match v {
+        toml::Value::Boolean(b) => {
+            p.kind = kind::BOOL;
+            p.bool_value = *b;
+        }
+        toml::Value::Integer(i) => {
+            p.kind = kind::INTEGER;
+            p.integer_value = *i;
+        }
+        toml::Value::Float(f) => {
+            p.kind = kind::DOUBLE;
+            p.double_value = *f;
+        }
+        toml::Value::String(s) => {
+            p.kind = kind::STRING;
+            p.string_value = s.clone();
+        }
+        toml::Value::Array(a) => {
+            if let Some(f) = a
+                .iter()
+                .map(toml::Value::as_float)
+                .collect::<Option<Vec<_>>>()
+            {
+                p.kind = kind::DOUBLE_ARRAY;
+                p.double_array_value = f;
+            } else if let Some(i) = a
+                .iter()
+                .map(toml::Value::as_integer)
+                .collect::<Option<Vec<_>>>()
+            {
+                p.kind = kind::INTEGER_ARRAY;
+                p.integer_array_value = i;
+            } else if let Some(s) = a
+                .iter()
+                .map(toml::Value::as_str)
+                .collect::<Option<Vec<_>>>()
+            {
+                p.kind = kind::STRING_ARRAY;
+                p.string_array_value = s.into_iter().map(str::to_string).collect();
+            } else {
+                return None;
+            }
+        }
+        _ => return None,
+    }
+    Some(p)
+}
+
+fn to_toml(p: &ParameterValue) -> Option<toml::Value> {
+    use toml::Value as V;
+    Some(match p.kind {
+        kind::BOOL => V::Boolean(p.bool_value),
+        kind::INTEGER => V::Integer(p.integer_value),
+        kind::DOUBLE => V::Float(p.double_value),
+        kind::STRING => V::String(p.string_value.clone()),
+        kind::DOUBLE_ARRAY => V::Array(p.double_array_value.iter().map(|&f| V::Float(f)).collect()),
+        kind::INTEGER_ARRAY => V::Array(
+            p.integer_array_value
+                .iter()
+                .map(|&i| V::Integer(i))
+                .collect(),
+        ),
+        kind::STRING_ARRAY => V::Array(
+            p.string_array_value
+                .iter()
+                .map(|s| V::String(s.clone()))
+                .collect(),
+        ),
+        _ => return None,
+    })
+}
+
+impl Parameters {
+    /// The parameters of `config`.
+    pub fn new(config: Config) -> Parameters {
+        let tree = toml::Value::try_from(&config).unwrap_or(toml::Value::Table(Default::default()));
+        let mut flat = Vec::new();
+        leaves("", &tree, &mut flat);
+        let order = |name: &str| {
+            gtd_pipeline::CONFIG_KEYS
+                .iter()
+                .position(|(k, _)| *k == name)
+                .unwrap_or(usize::MAX)
+        };
+        flat.sort_by_key(|(k, _)| order(k));
+        let values = flat
+            .iter()
+            .filter_map(|(k, v)| to_param(v).map(|p| (k.clone(), p)))
+            .collect();
+        Parameters { config, values }
+    }
+
+    /// The config in effect.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    /// `list_parameters`.
+    pub fn list(&self, req: &ListParametersRequest) -> ListParametersResult {
+        let mut out = ListParametersResult::default();
+        for (name, _) in &self.values {
+            let under = req.prefixes.is_empty()
+                || req
+                    .prefixes
+                    .iter()
+                    .any(|p| name == p || name.starts_with(&format!("{p}.")));
+            let levels = name.split('.').count() as u64;
+            if under && (req.depth == 0 || levels <= req.depth) {
+                out.names.push(name.clone());
+                if let Some((prefix, _)) = name.rsplit_once('.') {
+                    if !out.prefixes.iter().any(|p| p == prefix) {
+                        out.prefixes.push(prefix.to_string());
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// `get_parameters`: a value per name, not set for an unknown name.
+    pub fn get(&self, names: &[String]) -> Vec<ParameterValue> {
+        names
+            .iter()
+            .take(MAX_REQUEST_ITEMS)
+            .map(|n| self.value(n).cloned().unwrap_or_default())
+            .collect()
+    }
+
+    /// `get_parameter_types`.
+    pub fn types(&self, names: &[String]) -> Vec<u8> {
+        self.get(names).iter().map(|v| v.kind).collect()
+    }
+
+    fn value(&self, name: &str) -> Option<&ParameterValue> {
+        self.values.iter().find(|(k, _)| k == name).map(|(_, v)| v)
+    }
+
+    /// Validates setting `p` and returns the parameters and pipeline it gives; the error is
+    /// the reason (the config in effect is untouched either way).
+    pub fn with(&self, p: &Parameter) -> Result<(Parameters, Pipeline), String> {
+        let Some(current) = self.value(&p.name) else {
+            return Err(format!(
+                "parameter `{}` is not declared (see `list_parameters` or `gtd config`)",
+                p.name
+            ));
+        };
+        if p.name == "preset" {
+            return Err(
+                "parameter `preset` is read-only: set the values it stands for instead".into(),
+            );
+        }
+        if p.value.kind != current.kind {
+            return Err(format!(
+                "wrong parameter type: `{}` is of type {}, setting it to {} is not allowed",
+                p.name,
+                kind::name(current.kind),
+                kind::name(p.value.kind)
+            ));
+        }
+        let new = to_toml(&p.value).ok_or_else(|| format!("`{}`: unsupported type", p.name))?;
+        let mut tree = toml::Value::try_from(&self.config).map_err(|e| e.to_string())?;
+        let mut node = &mut tree;
+        let mut parts = p.name.split('.').peekable();
+        while let Some(part) = parts.next() {
+            let table = node
+                .as_table_mut()
+                .ok_or_else(|| format!("`{}`: not a table", p.name))?;
+            if parts.peek().is_none() {
+                table.insert(part.to_string(), new.clone());
+                break;
+            }
+            node = table
+                .get_mut(part)
+                .ok_or_else(|| format!("`{}`: no such table", p.name))?;
+        }
+        let config: Config = tree
+            .try_into()
+            .map_err(|e: toml::de::Error| format!("`{}`: {}", p.name, e.to_string().trim()))?;
+        config.validate().map_err(|e| e.to_string())?;
+        let pipeline = Pipeline::new(config.clone()).map_err(|e| e.to_string())?;
+        Ok((Parameters::new(config), pipeline))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+
+    fn params() -> Parameters {
+        Parameters::new(gtd_pipeline::preset("scenario4-prescan").unwrap())
+    }
+
+    fn double(name: &str, v: f64) -> Parameter {
+        Parameter {
+            name: name.into(),
+            value: ParameterValue {
+                kind: kind::DOUBLE,
+                double_value: v,
+                ..Default::default()
+            },
+        }
+    }
+
+    #[test]
+    fn every_config_key_set_is_a_typed_parameter() {
+        let p = params();
+        let names = p.list(&ListParametersRequest::default()).names;
+        assert!(names.len() > 20, "{names:?}");
+        for n in &names {
+            assert!(
+                gtd_pipeline::CONFIG_KEYS.iter().any(|(k, _)| k == n),
+                "{n} is not a config key"
+            );
+        }
+        let v = p.get(&["matching.graspability_threshold".into(), "nope".into()]);
+        assert_eq!(v[0].kind, kind::DOUBLE);
+        assert_eq!(v[0].double_value, 0.8);
+        assert_eq!(v[1].kind, kind::NOT_SET);
+        assert_eq!(p.types(&["matching.tsv".into()]), vec![kind::INTEGER]);
+    }
+
+    #[test]
+    fn sets_are_validated_like_a_config_file() {
+        let p = params();
+        let (q, _) = p
+            .with(&double("matching.graspability_threshold", 0.9))
+            .unwrap();
+        assert_eq!(q.config().matching.graspability_threshold, 0.9);
+        let e = p.with(&double("grid.voxel_size", -1.0)).unwrap_err();
+        assert!(e.contains("voxel_size"), "{e}");
+        let e = p.with(&double("nope", 1.0)).unwrap_err();
+        assert!(e.contains("not declared"), "{e}");
+        let e = p.with(&double("matching.tsv", 1.0)).unwrap_err();
+        assert!(e.contains("wrong parameter type"), "{e}");
+        let mut s = double("preset", 0.0);
+        s.value.kind = kind::STRING;
+        assert!(p.with(&s).unwrap_err().contains("read-only"));
+        assert_eq!(p.config().matching.graspability_threshold, 0.8);
+    }
+}
