@@ -20,8 +20,9 @@
 //! - the node announced on `ros_discovery_info` with its readers and writers ([`graph`]), so
 //!   `ros2 node list` and `ros2 node info` show it;
 //! - every detection config key a ROS 2 parameter ([`params`]): `list_parameters`,
-//!   `get_parameters`, `get_parameter_types`, `set_parameters` (validated as a config file,
-//!   applied from the next frame);
+//!   `get_parameters`, `get_parameter_types`, `describe_parameters`, `set_parameters` and
+//!   `set_parameters_atomically` (validated as a config file, applied from the next frame),
+//!   changes on `/parameter_events`;
 //! - a malformed message is reported with the field at fault ([`Event::Malformed`]) and
 //!   skipped; [`Node::run`] returns when its stop flag is set (the CLI sets it on SIGINT and
 //!   SIGTERM), after the worker finished its frame.

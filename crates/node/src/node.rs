@@ -25,8 +25,8 @@ use crate::graph::{
 use crate::mapping::{decode_cloud, frame_outputs, TERRAIN_FRAME_ID};
 use crate::names::{dds_topic, dds_type_name, expand_topic};
 use crate::params::{
-    ListParametersRequest, NamesRequest, Parameters, SetParametersRequest, SetParametersResult,
-    MAX_REQUEST_ITEMS,
+    ListParametersRequest, NamesRequest, Parameter, ParameterEvent, Parameters,
+    SetParametersRequest, SetParametersResult, MAX_REQUEST_ITEMS,
 };
 use crate::raw::{CdrPayload, RawCdr};
 use crate::slot::{Slot, Take};
@@ -113,6 +113,8 @@ pub struct Topics {
     pub tf: String,
     /// DiagnosticArray.
     pub diagnostics: String,
+    /// rcl_interfaces/ParameterEvent.
+    pub parameter_events: String,
 }
 
 impl Topics {
@@ -126,6 +128,7 @@ impl Topics {
             poses: e("~/target_poses")?,
             tf: e("/tf")?,
             diagnostics: e("/diagnostics")?,
+            parameter_events: e("/parameter_events")?,
         })
     }
 }
@@ -184,14 +187,20 @@ pub struct Node {
     discovery: DataWriter<CdrPayload, RawCdr>,
     graph: ParticipantEntitiesInfo,
     services: Vec<Service>,
+    events: DataWriter<CdrPayload, RawCdr>,
 }
 
+/// The ROS type of `/parameter_events`.
+const PARAMETER_EVENT: &str = "rcl_interfaces/msg/ParameterEvent";
+
 /// The parameter services (rcl_interfaces/srv/...), in [`SERVICES`]' order.
-const SERVICES: [(&str, &str); 4] = [
+const SERVICES: [(&str, &str); 6] = [
     ("list_parameters", "ListParameters"),
     ("get_parameters", "GetParameters"),
     ("get_parameter_types", "GetParameterTypes"),
     ("set_parameters", "SetParameters"),
+    ("describe_parameters", "DescribeParameters"),
+    ("set_parameters_atomically", "SetParametersAtomically"),
 ];
 
 /// One service: its request reader and reply writer.
@@ -335,6 +344,17 @@ impl Node {
             tf: writer(&topics.tf, type_name::TF_MESSAGE)?,
         };
         let diagnostics = writer(&topics.diagnostics, DIAGNOSTIC_ARRAY)?;
+        // rmw_qos_profile_parameter_events: reliable, volatile, keep last 1000.
+        let events_qos = reliable_qos(1000);
+        let events = publisher
+            .create_datawriter_no_key::<CdrPayload, RawCdr>(
+                &topic(&topics.parameter_events, PARAMETER_EVENT, &events_qos)?,
+                Some(events_qos.clone()),
+            )
+            .map_err(dds_err(format!(
+                "the writer of `{}`",
+                dds_topic(&topics.parameter_events)
+            )))?;
         let node_fqn = expand_topic("~", &options.name, &options.namespace)?;
         let srv_qos = reliable_qos(10);
         let mut services = Vec::new();
@@ -385,6 +405,7 @@ impl Node {
                     &outputs.poses,
                     &outputs.tf,
                     &diagnostics,
+                    &events,
                 ]
                 .into_iter()
                 .chain(services.iter().map(|s| &s.replies))
@@ -407,6 +428,7 @@ impl Node {
             discovery,
             graph,
             services,
+            events,
         })
     }
 
@@ -443,8 +465,37 @@ impl Node {
             discovery,
             graph,
             mut services,
+            events,
         } = self;
         let params = Mutex::new(Parameters::new(pipeline.config().clone()));
+        let node_fqn = expand_topic("~", &options.name, &options.namespace)?;
+        // The parameters are declared: announced as new, as rclcpp does on declaration.
+        let declared = ParameterEvent {
+            stamp: wall_clock(),
+            node: node_fqn.clone(),
+            new_parameters: lock(&params).all(),
+            ..Default::default()
+        };
+        if let Err(error) = publish(&events, &declared, &topics.parameter_events) {
+            log(&Event::Failed {
+                header: Header::default(),
+                error,
+            });
+        }
+        let announce = |changed: Vec<Parameter>| {
+            let event = ParameterEvent {
+                stamp: wall_clock(),
+                node: node_fqn.clone(),
+                changed_parameters: changed,
+                ..Default::default()
+            };
+            if let Err(error) = publish(&events, &event, &topics.parameter_events) {
+                log(&Event::Failed {
+                    header: Header::default(),
+                    error,
+                });
+            }
+        };
         let pending: Mutex<Option<Pipeline>> = Mutex::new(None);
         let stats = Mutex::new(Stats::default());
         let slot: Slot<Frame> = Slot::new();
@@ -522,7 +573,7 @@ impl Node {
                     }
                 }
                 for s in &mut services {
-                    serve(s, &params, &pending, &log);
+                    serve(s, &params, &pending, &announce, &log);
                 }
                 if Instant::now() >= next_report {
                     next_report += options.diagnostics_period;
@@ -598,9 +649,15 @@ fn publish<T: Serialize>(
 }
 
 /// Answers the requests waiting on service `s`.
-fn serve<L>(s: &mut Service, params: &Mutex<Parameters>, pending: &Mutex<Option<Pipeline>>, log: &L)
-where
+fn serve<L, A>(
+    s: &mut Service,
+    params: &Mutex<Parameters>,
+    pending: &Mutex<Option<Pipeline>>,
+    announce: &A,
+    log: &L,
+) where
     L: Fn(&Event),
+    A: Fn(Vec<Parameter>),
 {
     loop {
         let sample = match s.requests.take_next_sample() {
@@ -627,9 +684,44 @@ where
                 let types = lock(params).types(&r.body.names);
                 encode(r.header, &types, &what)
             }),
-            _ => decode::<SetParametersRequest>(&sample.0, &what).and_then(|r| {
+            3 => decode::<SetParametersRequest>(&sample.0, &what).and_then(|r| {
                 let results = set_parameters(&r.body, params, pending);
+                let changed: Vec<Parameter> = r
+                    .body
+                    .parameters
+                    .iter()
+                    .zip(&results)
+                    .filter(|(_, ok)| ok.successful)
+                    .map(|(p, _)| p.clone())
+                    .collect();
+                if !changed.is_empty() {
+                    announce(changed);
+                }
                 encode(r.header, &results, &what)
+            }),
+            4 => decode::<NamesRequest>(&sample.0, &what).and_then(|r| {
+                let descriptors = lock(params).describe(&r.body.names);
+                encode(r.header, &descriptors, &what)
+            }),
+            _ => decode::<SetParametersRequest>(&sample.0, &what).and_then(|r| {
+                let mut current = lock(params);
+                let result = match current.with_all(&r.body.parameters) {
+                    Ok((next, pipeline)) => {
+                        *current = next;
+                        *lock(pending) = Some(pipeline);
+                        drop(current);
+                        announce(r.body.parameters.clone());
+                        SetParametersResult {
+                            successful: true,
+                            reason: String::new(),
+                        }
+                    }
+                    Err(reason) => SetParametersResult {
+                        successful: false,
+                        reason,
+                    },
+                };
+                encode(r.header, &result, &what)
             }),
         };
         let sent = reply.and_then(|payload| {

@@ -1,7 +1,8 @@
 //! ROS 2 parameters of the node: every key of the detection [`Config`] (as `gtd config` prints
 //! them, dotted: `matching.graspability_threshold`), typed by its value, over the
-//! `rcl_interfaces` services `list_parameters`, `get_parameters`, `get_parameter_types` and
-//! `set_parameters`.
+//! `rcl_interfaces` services `list_parameters`, `get_parameters`, `get_parameter_types`,
+//! `describe_parameters`, `set_parameters` and `set_parameters_atomically`; accepted changes are
+//! announced as `rcl_interfaces/msg/ParameterEvent` on `/parameter_events`.
 //!
 //! A set is validated as a config file is: the new value replaces the key in the current
 //! config's TOML tree, the tree is read back as a [`Config`] and validated, and the
@@ -131,11 +132,70 @@ pub struct NamesRequest {
     pub names: Vec<String>,
 }
 
-/// `rcl_interfaces/srv/SetParameters` request.
+/// `rcl_interfaces/srv/SetParameters` request (and `SetParametersAtomically`'s).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct SetParametersRequest {
     /// Values to set, each on its own.
     pub parameters: Vec<Parameter>,
+}
+
+/// `rcl_interfaces/msg/FloatingPointRange`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct FloatingPointRange {
+    /// Lower bound.
+    pub from_value: f64,
+    /// Upper bound.
+    pub to_value: f64,
+    /// Step (0: continuous).
+    pub step: f64,
+}
+
+/// `rcl_interfaces/msg/IntegerRange`.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct IntegerRange {
+    /// Lower bound.
+    pub from_value: i64,
+    /// Upper bound.
+    pub to_value: i64,
+    /// Step (0: any).
+    pub step: u64,
+}
+
+/// `rcl_interfaces/msg/ParameterDescriptor` (Humble and Jazzy layout).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct ParameterDescriptor {
+    /// Name.
+    pub name: String,
+    /// One of [`kind`].
+    #[serde(rename = "type")]
+    pub kind: u8,
+    /// What it is (the line `gtd config` prints above it).
+    pub description: String,
+    /// Constraints in words.
+    pub additional_constraints: String,
+    /// Whether it can be set.
+    pub read_only: bool,
+    /// Whether its type may change (never here).
+    pub dynamic_typing: bool,
+    /// At most one range (none given: the config's validation is the constraint).
+    pub floating_point_range: Vec<FloatingPointRange>,
+    /// At most one range.
+    pub integer_range: Vec<IntegerRange>,
+}
+
+/// `rcl_interfaces/msg/ParameterEvent` on `/parameter_events`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct ParameterEvent {
+    /// When.
+    pub stamp: gtd_ros::msg::Time,
+    /// Fully qualified node name.
+    pub node: String,
+    /// Declared.
+    pub new_parameters: Vec<Parameter>,
+    /// Changed.
+    pub changed_parameters: Vec<Parameter>,
+    /// Undeclared.
+    pub deleted_parameters: Vec<Parameter>,
 }
 
 /// The node's parameters: the config in effect.
@@ -296,6 +356,51 @@ impl Parameters {
         self.get(names).iter().map(|v| v.kind).collect()
     }
 
+    /// Every parameter with its value (the `new_parameters` of the first event).
+    pub fn all(&self) -> Vec<Parameter> {
+        self.values
+            .iter()
+            .map(|(name, value)| Parameter {
+                name: name.clone(),
+                value: value.clone(),
+            })
+            .collect()
+    }
+
+    /// `describe_parameters`: a descriptor per name (an unknown name: name only, type not set).
+    pub fn describe(&self, names: &[String]) -> Vec<ParameterDescriptor> {
+        names
+            .iter()
+            .take(MAX_REQUEST_ITEMS)
+            .map(|n| {
+                let Some(v) = self.value(n) else {
+                    return ParameterDescriptor {
+                        name: n.clone(),
+                        ..Default::default()
+                    };
+                };
+                let description = gtd_pipeline::CONFIG_KEYS
+                    .iter()
+                    .find(|(k, _)| k == n)
+                    .map(|(_, d)| d.to_string())
+                    .unwrap_or_default();
+                ParameterDescriptor {
+                    name: n.clone(),
+                    kind: v.kind,
+                    description,
+                    additional_constraints: if n == "preset" {
+                        "read-only: the values in effect are the other parameters".into()
+                    } else {
+                        "checked as in a config file (`gtd config`); applies from the next frame"
+                            .into()
+                    },
+                    read_only: n == "preset",
+                    ..Default::default()
+                }
+            })
+            .collect()
+    }
+
     fn value(&self, name: &str) -> Option<&ParameterValue> {
         self.values.iter().find(|(k, _)| k == name).map(|(_, v)| v)
     }
@@ -303,6 +408,34 @@ impl Parameters {
     /// Validates setting `p` and returns the parameters and pipeline it gives; the error is
     /// the reason (the config in effect is untouched either way).
     pub fn with(&self, p: &Parameter) -> Result<(Parameters, Pipeline), String> {
+        self.with_all(std::slice::from_ref(p))
+    }
+
+    /// [`Parameters::with`] for several at once (`set_parameters_atomically`): all or none.
+    pub fn with_all(&self, ps: &[Parameter]) -> Result<(Parameters, Pipeline), String> {
+        if ps.len() > MAX_REQUEST_ITEMS {
+            return Err(format!(
+                "more than {MAX_REQUEST_ITEMS} parameters in one request"
+            ));
+        }
+        let mut tree = toml::Value::try_from(&self.config).map_err(|e| e.to_string())?;
+        for p in ps {
+            self.set_in(&mut tree, p)?;
+        }
+        let what = ps
+            .iter()
+            .map(|p| format!("`{}`", p.name))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let config: Config = tree
+            .try_into()
+            .map_err(|e: toml::de::Error| format!("{what}: {}", e.to_string().trim()))?;
+        config.validate().map_err(|e| e.to_string())?;
+        let pipeline = Pipeline::new(config.clone()).map_err(|e| e.to_string())?;
+        Ok((Parameters::new(config), pipeline))
+    }
+
+    fn set_in(&self, tree: &mut toml::Value, p: &Parameter) -> Result<(), String> {
         let Some(current) = self.value(&p.name) else {
             return Err(format!(
                 "parameter `{}` is not declared (see `list_parameters` or `gtd config`)",
@@ -323,8 +456,7 @@ impl Parameters {
             ));
         }
         let new = to_toml(&p.value).ok_or_else(|| format!("`{}`: unsupported type", p.name))?;
-        let mut tree = toml::Value::try_from(&self.config).map_err(|e| e.to_string())?;
-        let mut node = &mut tree;
+        let mut node = tree;
         let mut parts = p.name.split('.').peekable();
         while let Some(part) = parts.next() {
             let table = node
@@ -338,12 +470,7 @@ impl Parameters {
                 .get_mut(part)
                 .ok_or_else(|| format!("`{}`: no such table", p.name))?;
         }
-        let config: Config = tree
-            .try_into()
-            .map_err(|e: toml::de::Error| format!("`{}`: {}", p.name, e.to_string().trim()))?;
-        config.validate().map_err(|e| e.to_string())?;
-        let pipeline = Pipeline::new(config.clone()).map_err(|e| e.to_string())?;
-        Ok((Parameters::new(config), pipeline))
+        Ok(())
     }
 }
 
@@ -402,5 +529,18 @@ mod tests {
         s.value.kind = kind::STRING;
         assert!(p.with(&s).unwrap_err().contains("read-only"));
         assert_eq!(p.config().matching.graspability_threshold, 0.8);
+        // All or none.
+        let e = p
+            .with_all(&[
+                double("matching.graspability_threshold", 0.9),
+                double("grid.voxel_size", -1.0),
+            ])
+            .unwrap_err();
+        assert!(e.contains("voxel_size"), "{e}");
+        let d = p.describe(&["preset".into(), "grid.voxel_size".into(), "x".into()]);
+        assert!(d[0].read_only && !d[1].read_only);
+        assert_eq!(d[1].kind, kind::DOUBLE);
+        assert!(d[1].description.contains("m"), "{:?}", d[1]);
+        assert_eq!(d[2].kind, kind::NOT_SET);
     }
 }

@@ -26,10 +26,11 @@ publishes. Checks (each failure exits non-zero with the reason):
    second (`--ros-distro humble`);
 8. parameters over the rcl_interfaces services with rmw_cyclonedds_cpp's request header
    (`rq/gtd/<service>Request`, `rr/gtd/<service>Reply`): list_parameters names every config
-   key, get_parameters and get_parameter_types type them, a valid set_parameters shows in the
-   next published frame, an invalid value is refused with the validation's reason and changes
-   nothing, an unknown name, a wrong type and a request claiming 2^31 names get errors (or no
-   reply) and the node keeps answering.
+   key, get_parameters, get_parameter_types and describe_parameters type them, a valid
+   set_parameters shows in the next published frame and as changed_parameters on
+   `rt/parameter_events`, an invalid value is refused with the validation's reason and changes
+   nothing (set_parameters_atomically: all or none), an unknown name, a wrong type and a
+   request claiming 2^31 names get errors (or no reply) and the node keeps answering.
 
 Usage: cyclone_peer.py --gtd BIN --cloud FILE.pcd --preset NAME --work DIR
 """
@@ -379,6 +380,71 @@ class HugeGetParametersRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::G
     tail: array[uint8, 8]
 
 
+@dataclass
+class FloatingPointRange(IdlStruct, typename="rcl_interfaces::msg::dds_::FloatingPointRange_"):
+    from_value: float64
+    to_value: float64
+    step: float64
+
+
+@dataclass
+class IntegerRange(IdlStruct, typename="rcl_interfaces::msg::dds_::IntegerRange_"):
+    from_value: int64
+    to_value: int64
+    step: uint64
+
+
+@dataclass
+class ParameterDescriptor(IdlStruct, typename="rcl_interfaces::msg::dds_::ParameterDescriptor_"):
+    name: str
+    type: uint8
+    description: str
+    additional_constraints: str
+    read_only: bool
+    dynamic_typing: bool
+    floating_point_range: sequence[FloatingPointRange, 1]
+    integer_range: sequence[IntegerRange, 1]
+
+
+@dataclass
+class DescribeParametersRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::DescribeParameters_Request_"):
+    client: array[uint8, 8]
+    seq: int64
+    names: sequence[str]
+
+
+@dataclass
+class DescribeParametersResponse(IdlStruct, typename="rcl_interfaces::srv::dds_::DescribeParameters_Response_"):
+    client: array[uint8, 8]
+    seq: int64
+    descriptors: sequence[ParameterDescriptor]
+
+
+@dataclass
+class SetParametersAtomicallyRequest(IdlStruct,
+                                     typename="rcl_interfaces::srv::dds_::SetParametersAtomically_Request_"):
+    client: array[uint8, 8]
+    seq: int64
+    parameters: sequence[Parameter]
+
+
+@dataclass
+class SetParametersAtomicallyResponse(IdlStruct,
+                                      typename="rcl_interfaces::srv::dds_::SetParametersAtomically_Response_"):
+    client: array[uint8, 8]
+    seq: int64
+    result: SetParametersResult
+
+
+@dataclass
+class ParameterEvent(IdlStruct, typename="rcl_interfaces::msg::dds_::ParameterEvent_"):
+    stamp: Time
+    node: str
+    new_parameters: sequence[Parameter]
+    changed_parameters: sequence[Parameter]
+    deleted_parameters: sequence[Parameter]
+
+
 P_BOOL, P_INTEGER, P_DOUBLE, P_STRING = 1, 2, 3, 4
 CLIENT = [0x67, 0x74, 0x64, 0x74, 0x65, 0x73, 0x74, 0x31]
 
@@ -389,6 +455,8 @@ class ParamClient:
         "get_parameters": (GetParametersRequest, GetParametersResponse),
         "get_parameter_types": (GetParameterTypesRequest, GetParameterTypesResponse),
         "set_parameters": (SetParametersRequest, SetParametersResponse),
+        "describe_parameters": (DescribeParametersRequest, DescribeParametersResponse),
+        "set_parameters_atomically": (SetParametersAtomicallyRequest, SetParametersAtomicallyResponse),
     }
 
     def __init__(self, dp, node_fqn):
@@ -431,7 +499,13 @@ class ParamClient:
 def check_parameters(peer, node, gtd, preset, frame_id, xyz, ref_targets, timeout):
     """8: list / get / types / set (valid, invalid, hostile) from Cyclone."""
     c = ParamClient(peer.dp, "/gtd")
+    events = DataReader(peer.dp, Topic(peer.dp, "rt/parameter_events", ParameterEvent),
+                        qos=Qos(Policy.Reliability.Reliable(1_000_000_000), Policy.History.KeepLast(1000)))
     c.wait_matched(node, 30)
+    end = time.monotonic() + 30
+    while events.get_subscription_matched_status().current_count < 1 and time.monotonic() < end:
+        time.sleep(0.05)
+    check(events.get_subscription_matched_status().current_count >= 1, "rt/parameter_events: no writer matched")
     keys = subprocess.run([gtd, "config", "--preset", preset], capture_output=True, text=True, check=True).stdout
     config_keys = set()
     section = ""
@@ -450,10 +524,15 @@ def check_parameters(peer, node, gtd, preset, frame_id, xyz, ref_targets, timeou
     check([x.type for x in v] == [P_DOUBLE, P_INTEGER, P_STRING, 0]
           and v[0].double_value == 0.8 and v[1].integer_value == 120 and v[2].string_value == "gtd",
           f"get_parameters: {v}")
+    d = c.call("describe_parameters", node, ["preset", "grid.voxel_size"]).descriptors
+    check(len(d) == 2 and d[0].read_only and not d[1].read_only and d[1].type == P_DOUBLE
+          and d[1].name == "grid.voxel_size" and d[1].description,
+          f"describe_parameters: {d}")
     types = c.call("get_parameter_types", node, ["curvature.enabled", "orientation.up"]).types
     check(list(types) == [P_BOOL, 8], f"get_parameter_types: {list(types)}")
     log(f"list_parameters: {len(names.names)} names = `gtd config`'s keys; get_parameters / "
-        f"get_parameter_types typed (threshold 0.8 double, tsv 120 integer)")
+        f"get_parameter_types typed (threshold 0.8 double, tsv 120 integer); describe_parameters: "
+        f"preset read-only, grid.voxel_size double ({d[1].description!r})")
 
     def set_(name, value):
         r = c.call("set_parameters", node, [Parameter(name, value)])
@@ -490,10 +569,29 @@ def check_parameters(peer, node, gtd, preset, frame_id, xyz, ref_targets, timeou
         f"wrong type ({wrong.reason!r}); preset read-only; a request claiming 2^31 names "
         f"unanswered; the node still answers")
 
+    atomic = c.call("set_parameters_atomically", node,
+                    [Parameter("matching.tsv", pvalue(P_INTEGER, integer_value=100)),
+                     Parameter("grid.voxel_size", pvalue(P_DOUBLE, double_value=0.0))]).result
+    tsv = c.call("get_parameters", node, ["matching.tsv"]).values[0].integer_value
+    check(not atomic.successful and "voxel_size" in atomic.reason and tsv == 120,
+          f"set_parameters_atomically with one invalid value: {atomic}, tsv now {tsv}")
+    log(f"set_parameters_atomically (tsv 100, voxel_size 0): refused as a whole ({atomic.reason!r}), tsv still 120")
     ok = set_("matching.graspability_threshold", pvalue(P_DOUBLE, double_value=0.95))
     check(ok.successful, f"valid set refused: {ok}")
     now = c.call("get_parameters", node, ["matching.graspability_threshold"]).values[0].double_value
     check(now == 0.95, f"graspability_threshold reads {now} after the set")
+    seen = []
+    end = time.monotonic() + 10
+    while time.monotonic() < end:
+        seen += [e for e in events.take(N=100) if isinstance(e, IdlStruct)]
+        changed = [p for e in seen for p in e.changed_parameters]
+        if changed:
+            break
+        time.sleep(0.05)
+    check(all(e.node == "/gtd" for e in seen), f"parameter_events from {[e.node for e in seen]}")
+    check([(p.name, p.value.double_value) for p in changed] == [("matching.graspability_threshold", 0.95)],
+          f"parameter_events: changed {changed} (only the accepted set may show)")
+    log("parameter_events: the accepted set as changed_parameters of /gtd, nothing for the refused ones")
     for k in peer.got:
         peer.got[k].clear()
     peer.points.write(cloud_message(xyz, 300, 0, frame_id))
