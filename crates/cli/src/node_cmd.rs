@@ -49,6 +49,10 @@ pub struct NodeArgs {
     /// "Up" direction in the input frame (forces the up rule).
     #[arg(long, value_name = "X,Y,Z", value_parser = crate::parse_vec3, allow_hyphen_values = true)]
     pub up: Option<[f64; 3]>,
+    /// ROS 2 parameter file (`/**: ros__parameters:` or the node's name), applied over the
+    /// preset, --config and the options above, as `--ros-args --params-file` does.
+    #[arg(long, value_name = "FILE.yaml")]
+    pub params_file: Option<PathBuf>,
     /// ROS 2 distribution of the peers: the `ros_discovery_info` layout (`ros2 node list`).
     #[arg(long, value_enum, default_value = "jazzy")]
     pub ros_distro: crate::bag_cmd::DistroArg,
@@ -74,13 +78,31 @@ pub fn node_config(a: &NodeArgs) -> Result<Config, CliError> {
     Ok(c)
 }
 
+/// The pipeline of `gtd node`: [`node_config`], then `--params-file` on top (validated as a
+/// whole, as a config file).
+pub fn node_pipeline(a: &NodeArgs) -> Result<Pipeline, CliError> {
+    let config = node_config(a)?;
+    let Some(path) = &a.params_file else {
+        return Ok(Pipeline::new(config)?);
+    };
+    let shown = path.display();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::Input(format!("reading {shown}: {e}")))?;
+    let params = gtd_node::params::from_params_file(&text, &a.name, &a.namespace)
+        .map_err(|e| CliError::Usage(format!("{shown}: {e}")))?;
+    gtd_node::params::Parameters::new(config)
+        .with_file_values(&params)
+        .map(|(_, pipeline)| pipeline)
+        .map_err(|e| CliError::Usage(format!("{shown}: {e}")))
+}
+
 fn env_flag(name: &str) -> bool {
     std::env::var(name).is_ok_and(|v| v.trim() == "1" || v.eq_ignore_ascii_case("true"))
 }
 
 /// Runs `gtd node` until SIGINT or SIGTERM.
 pub fn run(a: &NodeArgs) -> Result<(), CliError> {
-    let pipeline = Pipeline::new(node_config(a)?)?;
+    let pipeline = node_pipeline(a)?;
     let domain = std::env::var("ROS_DOMAIN_ID").ok();
     let distro = match a.ros_distro {
         crate::bag_cmd::DistroArg::Humble => gtd_ros::RosDistro::Humble,
@@ -205,6 +227,36 @@ mod tests {
         assert_eq!(c.method, Method::Thesis);
         assert_eq!(a.input, "/points");
         assert!(!a.reliable);
+    }
+
+    #[test]
+    fn a_params_file_goes_over_the_preset_and_is_validated() {
+        let dir = std::env::temp_dir().join(format!("gtd-node-params-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let good = dir.join("good.yaml");
+        std::fs::write(
+            &good,
+            "/**:\n  ros__parameters:\n    matching:\n      tsv: 90\n",
+        )
+        .unwrap();
+        let bad = dir.join("bad.yaml");
+        std::fs::write(&bad, "gtd:\n  ros__parameters:\n    grid.voxel_size: 0\n").unwrap();
+        let g = good.to_str().unwrap();
+        let p = node_pipeline(&args(&[
+            "--preset",
+            "scenario4-prescan",
+            "--params-file",
+            g,
+        ]))
+        .unwrap();
+        assert_eq!(p.config().matching.tsv, 90);
+        let e = node_pipeline(&args(&["--params-file", bad.to_str().unwrap()])).unwrap_err();
+        assert!(
+            e.to_string().contains("voxel_size") && e.to_string().contains("bad.yaml"),
+            "{e}"
+        );
+        assert_eq!(e.exit_code(), 2);
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

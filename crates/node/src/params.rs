@@ -474,6 +474,141 @@ impl Parameters {
     }
 }
 
+/// The parameters a ROS 2 parameter file (`--params-file`, as `ros2 run … --ros-args
+/// --params-file` reads it) gives the node `name` in namespace `ns`: the `ros__parameters` of
+/// every entry naming it (`/**`, `/**/name`, `name`, `/ns/name`), in file order, nested
+/// mappings joined with `.`.
+///
+/// ```rust
+/// let yaml = "/**:\n  ros__parameters:\n    matching:\n      graspability_threshold: 0.9\n    grid.voxel_size: 0.02\n";
+/// let p = gtd_node::params::from_params_file(yaml, "gtd", "/")?;
+/// assert_eq!(p[0].name, "matching.graspability_threshold");
+/// assert_eq!(p[1].value.double_value, 0.02);
+/// # Ok::<(), String>(())
+/// ```
+///
+/// # Errors
+/// The YAML error, or the entry or parameter that is not a parameter (null, nested list).
+pub fn from_params_file(text: &str, name: &str, ns: &str) -> Result<Vec<Parameter>, String> {
+    use serde_yaml_ng::Value as Y;
+    let doc: Y = serde_yaml_ng::from_str(text).map_err(|e| e.to_string())?;
+    let Y::Mapping(top) = doc else {
+        return Err("not a mapping of node names to `ros__parameters`".into());
+    };
+    let fqn = if ns == "/" {
+        format!("/{name}")
+    } else {
+        format!("{ns}/{name}")
+    };
+    let mut out = Vec::new();
+    for (key, entry) in &top {
+        let Some(key) = key.as_str() else {
+            return Err(format!("node key {key:?} is not a string"));
+        };
+        let matches = key == "/**"
+            || key == fqn
+            || key == fqn.trim_start_matches('/')
+            || key
+                .strip_prefix("/**")
+                .is_some_and(|rest| rest == format!("/{name}"));
+        if !matches {
+            continue;
+        }
+        let Some(params) = entry.get("ros__parameters") else {
+            return Err(format!("`{key}`: no `ros__parameters`"));
+        };
+        flatten_yaml("", params, &mut out).map_err(|e| format!("`{key}`: {e}"))?;
+        if out.len() > MAX_REQUEST_ITEMS {
+            return Err(format!("more than {MAX_REQUEST_ITEMS} parameters"));
+        }
+    }
+    Ok(out)
+}
+
+fn flatten_yaml(
+    prefix: &str,
+    v: &serde_yaml_ng::Value,
+    out: &mut Vec<Parameter>,
+) -> Result<(), String> {
+    use serde_yaml_ng::Value as Y;
+    if let Y::Mapping(m) = v {
+        for (k, child) in m {
+            let k = match k {
+                Y::String(s) => s.clone(),
+                Y::Number(n) => n.to_string(),
+                Y::Bool(b) => b.to_string(),
+                _ => return Err(format!("key {k:?} under `{prefix}` is not a name")),
+            };
+            let name = if prefix.is_empty() {
+                k
+            } else {
+                format!("{prefix}.{k}")
+            };
+            flatten_yaml(&name, child, out)?;
+        }
+        return Ok(());
+    }
+    let scalar = |y: &Y| -> Option<toml::Value> {
+        match y {
+            Y::Bool(b) => Some(toml::Value::Boolean(*b)),
+            Y::Number(n) if n.is_i64() => n.as_i64().map(toml::Value::Integer),
+            Y::Number(n) => n.as_f64().map(toml::Value::Float),
+            Y::String(s) => Some(toml::Value::String(s.clone())),
+            _ => None,
+        }
+    };
+    let t = match v {
+        Y::Sequence(items) => items
+            .iter()
+            .map(scalar)
+            .collect::<Option<Vec<_>>>()
+            .map(toml::Value::Array),
+        other => scalar(other),
+    };
+    let Some(value) = t.as_ref().and_then(to_param) else {
+        return Err(format!(
+            "`{prefix}`: {v:?} is not a parameter value (bool, number, string or a list of one of them)"
+        ));
+    };
+    out.push(Parameter {
+        name: prefix.to_string(),
+        value,
+    });
+    Ok(())
+}
+
+impl Parameters {
+    /// [`Parameters::with_all`] for the values of a parameter file: an integer where the
+    /// parameter is a double (or integers for a double array) is taken as that double, as a
+    /// YAML writer gives `1` for `1.0`.
+    pub fn with_file_values(&self, ps: &[Parameter]) -> Result<(Parameters, Pipeline), String> {
+        let coerced: Vec<Parameter> = ps
+            .iter()
+            .map(|p| {
+                let mut p = p.clone();
+                match (self.value(&p.name).map(|v| v.kind), p.value.kind) {
+                    (Some(kind::DOUBLE), kind::INTEGER) => {
+                        p.value.kind = kind::DOUBLE;
+                        p.value.double_value = p.value.integer_value as f64;
+                    }
+                    (Some(kind::DOUBLE_ARRAY), kind::INTEGER_ARRAY) => {
+                        p.value.kind = kind::DOUBLE_ARRAY;
+                        p.value.double_array_value = p
+                            .value
+                            .integer_array_value
+                            .iter()
+                            .map(|&i| i as f64)
+                            .collect();
+                    }
+                    _ => {}
+                }
+                p
+            })
+            .collect();
+        self.with_all(&coerced)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -542,5 +677,55 @@ mod tests {
         assert_eq!(d[1].kind, kind::DOUBLE);
         assert!(d[1].description.contains("m"), "{:?}", d[1]);
         assert_eq!(d[2].kind, kind::NOT_SET);
+    }
+
+    #[test]
+    fn params_files_are_read_as_ros_does() {
+        let yaml = "\
+/**:
+  ros__parameters:
+    matching:
+      graspability_threshold: 0.9
+/robot/gtd:
+  ros__parameters:
+    ground.radius: 2
+    orientation.up: [0, 0, 1]
+other_node:
+  ros__parameters:
+    matching.tsv: 5
+";
+        let ps = from_params_file(yaml, "gtd", "/robot").unwrap();
+        let names: Vec<&str> = ps.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "matching.graspability_threshold",
+                "ground.radius",
+                "orientation.up"
+            ]
+        );
+        let (q, _) = params().with_file_values(&ps).unwrap();
+        assert_eq!(q.config().matching.graspability_threshold, 0.9);
+        assert_eq!(q.config().ground.radius, 2.0);
+        assert_eq!(q.config().matching.tsv, 120);
+        assert_eq!(from_params_file(yaml, "gtd", "/").unwrap().len(), 1);
+        for bad in [
+            "[1, 2]",
+            "/**: {}",
+            "/**:\n  ros__parameters:\n    a: [[1]]",
+            "/**: [",
+        ] {
+            assert!(from_params_file(bad, "gtd", "/").is_err(), "{bad}");
+        }
+        let bad_value = from_params_file(
+            "/**:\n  ros__parameters:\n    grid.voxel_size: -1.0\n",
+            "gtd",
+            "/",
+        )
+        .unwrap();
+        assert!(params()
+            .with_file_values(&bad_value)
+            .unwrap_err()
+            .contains("voxel_size"));
     }
 }

@@ -23,7 +23,7 @@ publishes. Checks (each failure exits non-zero with the reason):
    GUID of the participant Cyclone discovered, and the reader / writer GIDs are exactly the
    GUIDs of the node's endpoints in Cyclone's DCPSSubscription / DCPSPublication builtin
    topics; in Jazzy's layout (uint8[16]) for the first node and Humble's (char[24]) for the
-   second (`--ros-distro humble`);
+   second (`--ros-distro humble`, whose `--params-file` values get_parameters returns);
 8. parameters over the rcl_interfaces services with rmw_cyclonedds_cpp's request header
    (`rq/gtd/<service>Request`, `rr/gtd/<service>Reply`): list_parameters names every config
    key, get_parameters, get_parameter_types and describe_parameters type them, a valid
@@ -1007,7 +1007,12 @@ def main():
         log(f"FAILED: {e}")
         return 1
     # 6: default (best-effort) input QoS, SIGTERM.
-    node = subprocess.Popen([a.gtd, "node", "--preset", a.preset, "-q", "--ros-distro", "humble"],
+    params_file = os.path.join(a.work, "params.yaml")
+    with open(params_file, "w") as f:
+        f.write("/**:\n  ros__parameters:\n    matching:\n      graspability_threshold: 0.9\n"
+                "      tsv: 100\n")
+    node = subprocess.Popen([a.gtd, "node", "--preset", a.preset, "-q", "--ros-distro", "humble",
+                             "--params-file", params_file],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     try:
         peer.points = DataWriter(peer.dp, Topic(peer.dp, "rt/points", PointCloud2),
@@ -1017,6 +1022,11 @@ def main():
         peer.wait_matched(node, 60)
         # A participant of its own: its `rmw_dds_common` types are Humble's.
         check_graph(DomainParticipant(domain), ParticipantEntitiesInfoHumble, 24, node, "gtd", "/")
+        c = ParamClient(peer.dp, "/gtd")
+        c.wait_matched(node, 30)
+        v = c.call("get_parameters", node, ["matching.graspability_threshold", "matching.tsv"]).values
+        check((v[0].double_value, v[1].integer_value) == (0.9, 100), f"--params-file: {v}")
+        log("--params-file (/**: ros__parameters:): graspability_threshold 0.9, tsv 100 in effect")
         # Best effort may lose a fragment of a large sample: resend until a map comes back.
         sent = 0
         end = time.monotonic() + a.timeout
