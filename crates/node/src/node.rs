@@ -881,6 +881,33 @@ mod tests {
         }
     }
 
+    /// rmw_cyclonedds_cpp's framing: 8 client bytes and the sequence number ahead of the
+    /// request, echoed ahead of the reply; a truncated or lying request is an error.
+    #[test]
+    fn requests_and_replies_carry_the_cyclone_header() {
+        let mut req = vec![0, 1, 0, 0];
+        req.extend_from_slice(&[1, 2, 3, 4, 5, 6, 7, 8]);
+        req.extend_from_slice(&42i64.to_le_bytes());
+        req.extend_from_slice(&1u32.to_le_bytes());
+        req.extend_from_slice(&4u32.to_le_bytes());
+        req.extend_from_slice(b"abc\0");
+        let r = decode::<NamesRequest>(&req, "rq").unwrap();
+        assert_eq!(r.header.client, [1, 2, 3, 4, 5, 6, 7, 8]);
+        assert_eq!(r.header.seq, 42);
+        assert_eq!(r.body.names, ["abc"]);
+        let reply = encode(r.header, &vec![7u8, 9], "rr").unwrap();
+        assert_eq!(&reply[4..20], &req[4..20]);
+        assert_eq!(&reply[20..], &[2, 0, 0, 0, 7, 9]);
+        // A claimed 2^31 names in a few bytes, and truncations, are errors.
+        let mut huge = req[..20].to_vec();
+        huge.extend_from_slice(&(1u32 << 31).to_le_bytes());
+        huge.extend_from_slice(&[0; 8]);
+        assert!(decode::<NamesRequest>(&huge, "rq").is_err());
+        for n in 0..req.len() {
+            assert!(decode::<NamesRequest>(&req[..n], "rq").is_err(), "{n}");
+        }
+    }
+
     proptest! {
         #[test]
         fn every_valid_domain_parses(d in 0u16..=MAX_DOMAIN_ID) {
