@@ -14,7 +14,7 @@ use rustdds::no_key::{DataReader, DataWriter};
 use rustdds::policy::{Durability, History, Reliability};
 use rustdds::{
     DomainParticipant, DomainParticipantBuilder, QosPolicies, QosPolicyBuilder, RTPSEntity,
-    TopicKind,
+    TopicKind, WriteOptionsBuilder,
 };
 use serde::Serialize;
 
@@ -221,8 +221,14 @@ struct RequestHeader {
 }
 
 #[derive(serde::Deserialize)]
-struct Request<T> {
+struct CycloneRequest<T> {
     header: RequestHeader,
+    body: T,
+}
+
+/// A decoded request; `header` is rmw_cyclonedds_cpp's (none from rmw_fastrtps_cpp).
+struct Request<T> {
+    header: Option<RequestHeader>,
     body: T,
 }
 
@@ -660,8 +666,17 @@ fn serve<L, A>(
     A: Fn(Vec<Parameter>),
 {
     loop {
-        let sample = match s.requests.take_next_sample() {
-            Ok(Some(x)) => x.into_value(),
+        let (sample, fast) = match s.requests.take_next_sample() {
+            // A related sample identity on a request is rmw_fastrtps_cpp's convention (its
+            // client puts its reply reader's GUID there): no header in the payload, the reply
+            // names the request's identity in its inline QoS instead.
+            Ok(Some(x)) => {
+                let info = x.sample_info();
+                let fast = info
+                    .related_sample_identity()
+                    .map(|_| info.sample_identity());
+                (x.into_value(), fast)
+            }
             Ok(None) => return,
             Err(e) => {
                 log(&Event::Malformed {
@@ -672,19 +687,19 @@ fn serve<L, A>(
         };
         let what = format!("{} request", s.name);
         let reply = match s.index {
-            0 => decode::<ListParametersRequest>(&sample.0, &what).and_then(|r| {
+            0 => decode::<ListParametersRequest>(&sample.0, fast.is_some(), &what).and_then(|r| {
                 let list = lock(params).list(&r.body);
                 encode(r.header, &list, &what)
             }),
-            1 => decode::<NamesRequest>(&sample.0, &what).and_then(|r| {
+            1 => decode::<NamesRequest>(&sample.0, fast.is_some(), &what).and_then(|r| {
                 let values = lock(params).get(&r.body.names);
                 encode(r.header, &values, &what)
             }),
-            2 => decode::<NamesRequest>(&sample.0, &what).and_then(|r| {
+            2 => decode::<NamesRequest>(&sample.0, fast.is_some(), &what).and_then(|r| {
                 let types = lock(params).types(&r.body.names);
                 encode(r.header, &types, &what)
             }),
-            3 => decode::<SetParametersRequest>(&sample.0, &what).and_then(|r| {
+            3 => decode::<SetParametersRequest>(&sample.0, fast.is_some(), &what).and_then(|r| {
                 let results = set_parameters(&r.body, params, pending);
                 let changed: Vec<Parameter> = r
                     .body
@@ -699,11 +714,11 @@ fn serve<L, A>(
                 }
                 encode(r.header, &results, &what)
             }),
-            4 => decode::<NamesRequest>(&sample.0, &what).and_then(|r| {
+            4 => decode::<NamesRequest>(&sample.0, fast.is_some(), &what).and_then(|r| {
                 let descriptors = lock(params).describe(&r.body.names);
                 encode(r.header, &descriptors, &what)
             }),
-            _ => decode::<SetParametersRequest>(&sample.0, &what).and_then(|r| {
+            _ => decode::<SetParametersRequest>(&sample.0, fast.is_some(), &what).and_then(|r| {
                 let mut current = lock(params);
                 let result = match current.with_all(&r.body.parameters) {
                     Ok((next, pipeline)) => {
@@ -725,8 +740,12 @@ fn serve<L, A>(
             }),
         };
         let sent = reply.and_then(|payload| {
+            let options = WriteOptionsBuilder::new()
+                .related_sample_identity_opt(fast)
+                .build();
             s.replies
-                .write(CdrPayload(payload), None)
+                .write_with_options(CdrPayload(payload), options)
+                .map(|_| ())
                 .map_err(|e| format!("replying on {}: {e}", s.name))
         });
         if let Err(error) = sent {
@@ -735,15 +754,35 @@ fn serve<L, A>(
     }
 }
 
+/// A request: with rmw_cyclonedds_cpp's header ahead of the body, or (`fast`, rmw_fastrtps_cpp)
+/// the body alone.
 fn decode<T: serde::de::DeserializeOwned>(
     payload: &[u8],
+    fast: bool,
     what: &str,
 ) -> Result<Request<T>, String> {
-    gtd_ros::from_cdr_owned(payload, what).map_err(|e| e.to_string())
+    if fast {
+        let body = gtd_ros::from_cdr_owned(payload, what).map_err(|e| e.to_string())?;
+        return Ok(Request { header: None, body });
+    }
+    let r: CycloneRequest<T> = gtd_ros::from_cdr_owned(payload, what).map_err(|e| e.to_string())?;
+    Ok(Request {
+        header: Some(r.header),
+        body: r.body,
+    })
 }
 
-fn encode<T: Serialize>(header: RequestHeader, body: &T, what: &str) -> Result<Vec<u8>, String> {
-    gtd_ros::to_cdr(&Reply { header, body }, what).map_err(|e| e.to_string())
+/// A reply: the request's header (if it had one) then the body.
+fn encode<T: Serialize>(
+    header: Option<RequestHeader>,
+    body: &T,
+    what: &str,
+) -> Result<Vec<u8>, String> {
+    match header {
+        Some(header) => gtd_ros::to_cdr(&Reply { header, body }, what),
+        None => gtd_ros::to_cdr(body, what),
+    }
+    .map_err(|e| e.to_string())
 }
 
 /// `set_parameters`: each parameter validated and applied on its own, in order; an accepted
@@ -891,9 +930,10 @@ mod tests {
         req.extend_from_slice(&1u32.to_le_bytes());
         req.extend_from_slice(&4u32.to_le_bytes());
         req.extend_from_slice(b"abc\0");
-        let r = decode::<NamesRequest>(&req, "rq").unwrap();
-        assert_eq!(r.header.client, [1, 2, 3, 4, 5, 6, 7, 8]);
-        assert_eq!(r.header.seq, 42);
+        let r = decode::<NamesRequest>(&req, false, "rq").unwrap();
+        let header = r.header.unwrap();
+        assert_eq!(header.client, [1, 2, 3, 4, 5, 6, 7, 8]);
+        assert_eq!(header.seq, 42);
         assert_eq!(r.body.names, ["abc"]);
         let reply = encode(r.header, &vec![7u8, 9], "rr").unwrap();
         assert_eq!(&reply[4..20], &req[4..20]);
@@ -902,10 +942,23 @@ mod tests {
         let mut huge = req[..20].to_vec();
         huge.extend_from_slice(&(1u32 << 31).to_le_bytes());
         huge.extend_from_slice(&[0; 8]);
-        assert!(decode::<NamesRequest>(&huge, "rq").is_err());
+        assert!(decode::<NamesRequest>(&huge, false, "rq").is_err());
         for n in 0..req.len() {
-            assert!(decode::<NamesRequest>(&req[..n], "rq").is_err(), "{n}");
+            assert!(
+                decode::<NamesRequest>(&req[..n], false, "rq").is_err(),
+                "{n}"
+            );
         }
+        // rmw_fastrtps_cpp: the body alone, both ways.
+        let mut fast = vec![0, 1, 0, 0];
+        fast.extend_from_slice(&req[20..]);
+        let r = decode::<NamesRequest>(&fast, true, "rq").unwrap();
+        assert!(r.header.is_none());
+        assert_eq!(r.body.names, ["abc"]);
+        assert_eq!(
+            encode(None, &vec![7u8], "rr").unwrap()[4..],
+            [1, 0, 0, 0, 7]
+        );
     }
 
     proptest! {

@@ -10,10 +10,11 @@
 //! `SetParametersResult` and nothing changes. `preset` is read-only (the values in effect are
 //! the parameters).
 //!
-//! On the wire (rmw_cyclonedds_cpp's convention): requests on `rq/<node>/<service>Request`,
-//! replies on `rr/<node>/<service>Reply`, each sample's CDR body starting with a 16-byte
+//! On the wire: requests on `rq/<node>/<service>Request`, replies on
+//! `rr/<node>/<service>Reply`; rmw_cyclonedds_cpp starts each sample's CDR body with a 16-byte
 //! request header (the last 8 bytes of the client's GUID, a 64-bit sequence number) that the
-//! reply repeats.
+//! reply repeats, rmw_fastrtps_cpp sends the body alone with a related sample identity and
+//! expects the request's sample identity as the reply's.
 
 use gtd_pipeline::{Config, Pipeline};
 use serde::{Deserialize, Serialize};
