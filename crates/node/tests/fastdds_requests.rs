@@ -19,7 +19,8 @@ use rustdds::{
 
 #[test]
 fn a_fast_dds_style_client_is_answered_by_sample_identity() {
-    let domain = 150 + (std::process::id() % 50) as u16;
+    // Apart from `cargo xtask ros2` (domains 100–199) and a ROS 2 system on domain 0.
+    let domain = 200 + (std::process::id() % 30) as u16;
     let options = NodeOptions {
         domain_id: domain,
         loopback_only: true,
