@@ -16,7 +16,9 @@ use crate::CliError;
     after_help = "Subscribes --input (sensor_msgs/PointCloud2) and publishes ~/graspability_map (PointCloud2), \
 ~/targets (MarkerArray), ~/target_poses (PoseArray), /tf (input frame -> gtd_terrain) and /diagnostics \
 (DiagnosticArray, once a second), stamped with the input's header. The domain is ROS_DOMAIN_ID; \
-ROS_LOCALHOST_ONLY=1 keeps it on the loopback interface. Stops cleanly on SIGINT/SIGTERM.\n\nExample:\n  \
+ROS_LOCALHOST_ONLY=1 keeps it on the loopback interface. Announced on ros_discovery_info (ros2 node list); \
+every `gtd config` key is a parameter (ros2 param list/get/set /gtd; a set is validated as a config file \
+and applies from the next frame). Stops cleanly on SIGINT/SIGTERM.\n\nExample:\n  \
 ROS_DOMAIN_ID=0 gtd node --preset scenario4-prescan --input /merged_cloud"
 )]
 pub struct NodeArgs {
@@ -47,6 +49,13 @@ pub struct NodeArgs {
     /// "Up" direction in the input frame (forces the up rule).
     #[arg(long, value_name = "X,Y,Z", value_parser = crate::parse_vec3, allow_hyphen_values = true)]
     pub up: Option<[f64; 3]>,
+    /// ROS 2 parameter file (`/**: ros__parameters:` or the node's name), applied over the
+    /// preset, --config and the options above, as `--ros-args --params-file` does.
+    #[arg(long, value_name = "FILE.yaml")]
+    pub params_file: Option<PathBuf>,
+    /// ROS 2 distribution of the peers: the `ros_discovery_info` layout (`ros2 node list`).
+    #[arg(long, value_enum, default_value = "jazzy")]
+    pub ros_distro: crate::bag_cmd::DistroArg,
     /// No per-frame log lines (drops, errors and diagnostics are still logged).
     #[arg(short, long)]
     pub quiet: bool,
@@ -69,14 +78,36 @@ pub fn node_config(a: &NodeArgs) -> Result<Config, CliError> {
     Ok(c)
 }
 
+/// The pipeline of `gtd node`: [`node_config`], then `--params-file` on top (validated as a
+/// whole, as a config file).
+pub fn node_pipeline(a: &NodeArgs) -> Result<Pipeline, CliError> {
+    let config = node_config(a)?;
+    let Some(path) = &a.params_file else {
+        return Ok(Pipeline::new(config)?);
+    };
+    let shown = path.display();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::Input(format!("reading {shown}: {e}")))?;
+    let params = gtd_node::params::from_params_file(&text, &a.name, &a.namespace)
+        .map_err(|e| CliError::Usage(format!("{shown}: {e}")))?;
+    gtd_node::params::Parameters::new(config)
+        .with_file_values(&params)
+        .map(|(_, pipeline)| pipeline)
+        .map_err(|e| CliError::Usage(format!("{shown}: {e}")))
+}
+
 fn env_flag(name: &str) -> bool {
     std::env::var(name).is_ok_and(|v| v.trim() == "1" || v.eq_ignore_ascii_case("true"))
 }
 
 /// Runs `gtd node` until SIGINT or SIGTERM.
 pub fn run(a: &NodeArgs) -> Result<(), CliError> {
-    let pipeline = Pipeline::new(node_config(a)?)?;
+    let pipeline = node_pipeline(a)?;
     let domain = std::env::var("ROS_DOMAIN_ID").ok();
+    let distro = match a.ros_distro {
+        crate::bag_cmd::DistroArg::Humble => gtd_ros::RosDistro::Humble,
+        crate::bag_cmd::DistroArg::Jazzy => gtd_ros::RosDistro::Jazzy,
+    };
     let options = NodeOptions {
         name: a.name.clone(),
         namespace: a.namespace.clone(),
@@ -87,6 +118,7 @@ pub fn run(a: &NodeArgs) -> Result<(), CliError> {
         // ROS 2 Humble's switch; Jazzy's ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST too.
         loopback_only: env_flag("ROS_LOCALHOST_ONLY")
             || std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").is_ok_and(|v| v == "LOCALHOST"),
+        ros_distro: distro,
         ..NodeOptions::default()
     };
     let stop = Arc::new(AtomicBool::new(false));
@@ -110,6 +142,16 @@ pub fn run(a: &NodeArgs) -> Result<(), CliError> {
         t.poses,
         t.tf,
         t.diagnostics
+    );
+    let g = node.graph();
+    eprintln!(
+        "gtd node: announced on ros_discovery_info ({} layout) as {}{}{} with {} reader(s) and {} writer(s)",
+        distro.name(),
+        a.namespace,
+        if a.namespace.ends_with('/') { "" } else { "/" },
+        a.name,
+        g.node_entities_info_seq.iter().map(|n| n.reader_gid_seq.len()).sum::<usize>(),
+        g.node_entities_info_seq.iter().map(|n| n.writer_gid_seq.len()).sum::<usize>(),
     );
     let quiet = a.quiet;
     let stats = node
@@ -185,6 +227,36 @@ mod tests {
         assert_eq!(c.method, Method::Thesis);
         assert_eq!(a.input, "/points");
         assert!(!a.reliable);
+    }
+
+    #[test]
+    fn a_params_file_goes_over_the_preset_and_is_validated() {
+        let dir = std::env::temp_dir().join(format!("gtd-node-params-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let good = dir.join("good.yaml");
+        std::fs::write(
+            &good,
+            "/**:\n  ros__parameters:\n    matching:\n      tsv: 90\n",
+        )
+        .unwrap();
+        let bad = dir.join("bad.yaml");
+        std::fs::write(&bad, "gtd:\n  ros__parameters:\n    grid.voxel_size: 0\n").unwrap();
+        let g = good.to_str().unwrap();
+        let p = node_pipeline(&args(&[
+            "--preset",
+            "scenario4-prescan",
+            "--params-file",
+            g,
+        ]))
+        .unwrap();
+        assert_eq!(p.config().matching.tsv, 90);
+        let e = node_pipeline(&args(&["--params-file", bad.to_str().unwrap()])).unwrap_err();
+        assert!(
+            e.to_string().contains("voxel_size") && e.to_string().contains("bad.yaml"),
+            "{e}"
+        );
+        assert_eq!(e.exit_code(), 2);
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

@@ -8,18 +8,26 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use glam::DVec3;
 use gtd_pipeline::Pipeline;
 use gtd_ros::msg::{type_name, Header, Time};
-use gtd_ros::MarkerStyle;
+use gtd_ros::{MarkerStyle, RosDistro};
 use rustdds::mio1::{Events, Interest, Poll, Token};
 use rustdds::no_key::{DataReader, DataWriter};
 use rustdds::policy::{Durability, History, Reliability};
 use rustdds::{
-    DomainParticipant, DomainParticipantBuilder, QosPolicies, QosPolicyBuilder, TopicKind,
+    DomainParticipant, DomainParticipantBuilder, QosPolicies, QosPolicyBuilder, RTPSEntity,
+    TopicKind, WriteOptionsBuilder,
 };
 use serde::Serialize;
 
 use crate::diagnostics::{diagnostic_array, Stats, DIAGNOSTIC_ARRAY};
+use crate::graph::{
+    Gid, NodeEntitiesInfo, ParticipantEntitiesInfo, PARTICIPANT_ENTITIES_INFO, ROS_DISCOVERY_INFO,
+};
 use crate::mapping::{decode_cloud, frame_outputs, TERRAIN_FRAME_ID};
 use crate::names::{dds_topic, dds_type_name, expand_topic};
+use crate::params::{
+    ListParametersRequest, NamesRequest, Parameter, ParameterEvent, Parameters,
+    SetParametersRequest, SetParametersResult, MAX_REQUEST_ITEMS,
+};
 use crate::raw::{CdrPayload, RawCdr};
 use crate::slot::{Slot, Take};
 use crate::NodeError;
@@ -45,6 +53,8 @@ pub struct NodeOptions {
     pub marker_style: MarkerStyle,
     /// Advertise and use the loopback interface only (same-host peers, e.g. tests).
     pub loopback_only: bool,
+    /// The distribution whose `rmw_dds_common` layout `ros_discovery_info` is written in.
+    pub ros_distro: RosDistro,
 }
 
 impl Default for NodeOptions {
@@ -59,6 +69,7 @@ impl Default for NodeOptions {
             diagnostics_period: Duration::from_secs(1),
             marker_style: MarkerStyle::default(),
             loopback_only: false,
+            ros_distro: RosDistro::Jazzy,
         }
     }
 }
@@ -102,6 +113,8 @@ pub struct Topics {
     pub tf: String,
     /// DiagnosticArray.
     pub diagnostics: String,
+    /// rcl_interfaces/ParameterEvent.
+    pub parameter_events: String,
 }
 
 impl Topics {
@@ -115,6 +128,7 @@ impl Topics {
             poses: e("~/target_poses")?,
             tf: e("/tf")?,
             diagnostics: e("/diagnostics")?,
+            parameter_events: e("/parameter_events")?,
         })
     }
 }
@@ -170,6 +184,58 @@ pub struct Node {
     reader: DataReader<CdrPayload, RawCdr>,
     outputs: Writers,
     diagnostics: DataWriter<CdrPayload, RawCdr>,
+    discovery: DataWriter<CdrPayload, RawCdr>,
+    graph: ParticipantEntitiesInfo,
+    services: Vec<Service>,
+    events: DataWriter<CdrPayload, RawCdr>,
+}
+
+/// The ROS type of `/parameter_events`.
+const PARAMETER_EVENT: &str = "rcl_interfaces/msg/ParameterEvent";
+
+/// The parameter services (rcl_interfaces/srv/...), in [`SERVICES`]' order.
+const SERVICES: [(&str, &str); 6] = [
+    ("list_parameters", "ListParameters"),
+    ("get_parameters", "GetParameters"),
+    ("get_parameter_types", "GetParameterTypes"),
+    ("set_parameters", "SetParameters"),
+    ("describe_parameters", "DescribeParameters"),
+    ("set_parameters_atomically", "SetParametersAtomically"),
+];
+
+/// One service: its request reader and reply writer.
+struct Service {
+    index: usize,
+    name: String,
+    requests: DataReader<CdrPayload, RawCdr>,
+    replies: DataWriter<CdrPayload, RawCdr>,
+}
+
+/// rmw_cyclonedds_cpp's request header, ahead of the request and repeated in the reply.
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize)]
+struct RequestHeader {
+    /// The last 8 bytes of the client's GUID.
+    client: [u8; 8],
+    /// The client's sequence number.
+    seq: i64,
+}
+
+#[derive(serde::Deserialize)]
+struct CycloneRequest<T> {
+    header: RequestHeader,
+    body: T,
+}
+
+/// A decoded request; `header` is rmw_cyclonedds_cpp's (none from rmw_fastrtps_cpp).
+struct Request<T> {
+    header: Option<RequestHeader>,
+    body: T,
+}
+
+#[derive(Serialize)]
+struct Reply<T> {
+    header: RequestHeader,
+    body: T,
 }
 
 struct Writers {
@@ -194,6 +260,30 @@ fn reliable_qos(depth: i32) -> QosPolicies {
         .durability(Durability::Volatile)
         .history(History::KeepLast { depth })
         .build()
+}
+
+/// The `ros_discovery_info` writer, with rmw's QoS: reliable, transient local, keep last 1,
+/// so that a participant joining later gets the current graph.
+fn discovery_writer(p: &DomainParticipant) -> Result<DataWriter<CdrPayload, RawCdr>, NodeError> {
+    let qos = QosPolicyBuilder::new()
+        .reliability(Reliability::Reliable {
+            max_blocking_time: rustdds::Duration::from_millis(100),
+        })
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 })
+        .build();
+    let topic = p
+        .create_topic(
+            ROS_DISCOVERY_INFO.to_string(),
+            dds_type_name(PARTICIPANT_ENTITIES_INFO)?,
+            &qos,
+            TopicKind::NoKey,
+        )
+        .map_err(dds_err(format!("topic `{ROS_DISCOVERY_INFO}`")))?;
+    p.create_publisher(&qos)
+        .map_err(dds_err(format!("the publisher of `{ROS_DISCOVERY_INFO}`")))?
+        .create_datawriter_no_key::<CdrPayload, RawCdr>(&topic, Some(qos.clone()))
+        .map_err(dds_err(format!("the writer of `{ROS_DISCOVERY_INFO}`")))
 }
 
 /// The sensor-data QoS of ROS 2 (`rmw_qos_profile_sensor_data`): best effort, keep last 5.
@@ -260,6 +350,80 @@ impl Node {
             tf: writer(&topics.tf, type_name::TF_MESSAGE)?,
         };
         let diagnostics = writer(&topics.diagnostics, DIAGNOSTIC_ARRAY)?;
+        // rmw_qos_profile_parameter_events: reliable, volatile, keep last 1000.
+        let events_qos = reliable_qos(1000);
+        let events = publisher
+            .create_datawriter_no_key::<CdrPayload, RawCdr>(
+                &topic(&topics.parameter_events, PARAMETER_EVENT, &events_qos)?,
+                Some(events_qos.clone()),
+            )
+            .map_err(dds_err(format!(
+                "the writer of `{}`",
+                dds_topic(&topics.parameter_events)
+            )))?;
+        let node_fqn = expand_topic("~", &options.name, &options.namespace)?;
+        let srv_qos = reliable_qos(10);
+        let mut services = Vec::new();
+        for (index, (service, ty)) in SERVICES.iter().enumerate() {
+            let rq = format!("rq{node_fqn}/{service}Request");
+            let rr = format!("rr{node_fqn}/{service}Reply");
+            let make_topic = |name: &str, suffix: &str| {
+                participant
+                    .create_topic(
+                        name.to_string(),
+                        format!("rcl_interfaces::srv::dds_::{ty}_{suffix}_"),
+                        &srv_qos,
+                        TopicKind::NoKey,
+                    )
+                    .map_err(dds_err(format!("topic `{name}`")))
+            };
+            let requests = subscriber
+                .create_datareader_no_key::<CdrPayload, RawCdr>(
+                    &make_topic(&rq, "Request")?,
+                    Some(srv_qos.clone()),
+                )
+                .map_err(dds_err(format!("the reader of `{rq}`")))?;
+            let replies = publisher
+                .create_datawriter_no_key::<CdrPayload, RawCdr>(
+                    &make_topic(&rr, "Response")?,
+                    Some(srv_qos.clone()),
+                )
+                .map_err(dds_err(format!("the writer of `{rr}`")))?;
+            services.push(Service {
+                index,
+                name: format!("{node_fqn}/{service}"),
+                requests,
+                replies,
+            });
+        }
+        let gid = |guid: rustdds::GUID| Gid::new(guid.to_bytes(), options.ros_distro);
+        let graph = ParticipantEntitiesInfo {
+            gid: gid(participant.guid()),
+            node_entities_info_seq: vec![NodeEntitiesInfo {
+                node_namespace: options.namespace.clone(),
+                node_name: options.name.clone(),
+                reader_gid_seq: std::iter::once(gid(reader.guid()))
+                    .chain(services.iter().map(|s| gid(s.requests.guid())))
+                    .collect(),
+                writer_gid_seq: [
+                    &outputs.map,
+                    &outputs.targets,
+                    &outputs.poses,
+                    &outputs.tf,
+                    &diagnostics,
+                    &events,
+                ]
+                .into_iter()
+                .chain(services.iter().map(|s| &s.replies))
+                .map(|w| gid(w.guid()))
+                .collect(),
+            }],
+        };
+        let discovery = discovery_writer(&participant)?;
+        publish(&discovery, &graph, ROS_DISCOVERY_INFO).map_err(|message| NodeError::Dds {
+            entity: format!("the first sample of `{ROS_DISCOVERY_INFO}`"),
+            message,
+        })?;
         Ok(Node {
             options,
             topics,
@@ -267,7 +431,17 @@ impl Node {
             reader,
             outputs,
             diagnostics,
+            discovery,
+            graph,
+            services,
+            events,
         })
+    }
+
+    /// What the node announces on `ros_discovery_info`: the participant, the node, its
+    /// readers and writers.
+    pub fn graph(&self) -> &ParticipantEntitiesInfo {
+        &self.graph
     }
 
     /// The node's topics.
@@ -294,7 +468,41 @@ impl Node {
             mut reader,
             outputs,
             diagnostics,
+            discovery,
+            graph,
+            mut services,
+            events,
         } = self;
+        let params = Mutex::new(Parameters::new(pipeline.config().clone()));
+        let node_fqn = expand_topic("~", &options.name, &options.namespace)?;
+        // The parameters are declared: announced as new, as rclcpp does on declaration.
+        let declared = ParameterEvent {
+            stamp: wall_clock(),
+            node: node_fqn.clone(),
+            new_parameters: lock(&params).all(),
+            ..Default::default()
+        };
+        if let Err(error) = publish(&events, &declared, &topics.parameter_events) {
+            log(&Event::Failed {
+                header: Header::default(),
+                error,
+            });
+        }
+        let announce = |changed: Vec<Parameter>| {
+            let event = ParameterEvent {
+                stamp: wall_clock(),
+                node: node_fqn.clone(),
+                changed_parameters: changed,
+                ..Default::default()
+            };
+            if let Err(error) = publish(&events, &event, &topics.parameter_events) {
+                log(&Event::Failed {
+                    header: Header::default(),
+                    error,
+                });
+            }
+        };
+        let pending: Mutex<Option<Pipeline>> = Mutex::new(None);
         let stats = Mutex::new(Stats::default());
         let slot: Slot<Frame> = Slot::new();
         let input_name = dds_topic(&topics.input);
@@ -306,11 +514,16 @@ impl Node {
         poll.registry()
             .register(&mut reader, Token(0), Interest::READABLE)
             .map_err(poll_err)?;
+        for (i, s) in services.iter_mut().enumerate() {
+            poll.registry()
+                .register(&mut s.requests, Token(1 + i), Interest::READABLE)
+                .map_err(poll_err)?;
+        }
         let result = std::thread::scope(|scope| {
             let worker = std::thread::Builder::new()
                 .name("gtd-detect".into())
                 .spawn_scoped(scope, || {
-                    worker_loop(&pipeline, &outputs, &options, &slot, &stats, &log)
+                    worker_loop(pipeline, &pending, &outputs, &options, &slot, &stats, &log)
                 })
                 .map_err(|e| NodeError::Worker(e.to_string()))?;
             let mut events = Events::with_capacity(8);
@@ -365,6 +578,9 @@ impl Node {
                         }
                     }
                 }
+                for s in &mut services {
+                    serve(s, &params, &pending, &announce, &log);
+                }
                 if Instant::now() >= next_report {
                     next_report += options.diagnostics_period;
                     let now = *lock(&stats);
@@ -390,13 +606,25 @@ impl Node {
                 .map_err(|_| NodeError::Worker("the detection thread panicked".into()));
             outcome.and(joined)
         });
+        // The node is gone: the participant announces no node (as rmw on node destruction)
+        // for the peers that outlive the participant's own lease.
+        let gone = ParticipantEntitiesInfo {
+            node_entities_info_seq: Vec::new(),
+            ..graph
+        };
+        if let Err(error) = publish(&discovery, &gone, ROS_DISCOVERY_INFO) {
+            log(&Event::Failed {
+                header: Header::default(),
+                error,
+            });
+        }
         drop(participant);
         result.map(|()| *lock(&stats))
     }
 }
 
-fn lock(stats: &Mutex<Stats>) -> std::sync::MutexGuard<'_, Stats> {
-    stats.lock().unwrap_or_else(PoisonError::into_inner)
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
 /// The wall clock as a ROS time (the diagnostics stamp).
@@ -416,12 +644,186 @@ fn publish<T: Serialize>(
     topic: &str,
 ) -> Result<(), String> {
     let payload = gtd_ros::to_cdr(msg, topic).map_err(|e| e.to_string())?;
+    // ROS topics are absolute names under `rt/`; DDS-only topics (`ros_discovery_info`) as is.
+    let shown = if topic.starts_with('/') {
+        dds_topic(topic)
+    } else {
+        topic.to_string()
+    };
     w.write(CdrPayload(payload), None)
-        .map_err(|e| format!("publishing on {}: {e}", dds_topic(topic)))
+        .map_err(|e| format!("publishing on {shown}: {e}"))
+}
+
+/// Answers the requests waiting on service `s`.
+fn serve<L, A>(
+    s: &mut Service,
+    params: &Mutex<Parameters>,
+    pending: &Mutex<Option<Pipeline>>,
+    announce: &A,
+    log: &L,
+) where
+    L: Fn(&Event),
+    A: Fn(Vec<Parameter>),
+{
+    loop {
+        let (sample, fast) = match s.requests.take_next_sample() {
+            // A related sample identity on a request is rmw_fastrtps_cpp's convention (its
+            // client puts its reply reader's GUID there): no header in the payload, the reply
+            // names the request's identity in its inline QoS instead.
+            Ok(Some(x)) => {
+                let info = x.sample_info();
+                let fast = info
+                    .related_sample_identity()
+                    .map(|_| info.sample_identity());
+                (x.into_value(), fast)
+            }
+            Ok(None) => return,
+            Err(e) => {
+                log(&Event::Malformed {
+                    error: format!("{} request: {e}", s.name),
+                });
+                continue;
+            }
+        };
+        let what = format!("{} request", s.name);
+        let reply = match s.index {
+            0 => decode::<ListParametersRequest>(&sample.0, fast.is_some(), &what).and_then(|r| {
+                let list = lock(params).list(&r.body);
+                encode(r.header, &list, &what)
+            }),
+            1 => decode::<NamesRequest>(&sample.0, fast.is_some(), &what).and_then(|r| {
+                let values = lock(params).get(&r.body.names);
+                encode(r.header, &values, &what)
+            }),
+            2 => decode::<NamesRequest>(&sample.0, fast.is_some(), &what).and_then(|r| {
+                let types = lock(params).types(&r.body.names);
+                encode(r.header, &types, &what)
+            }),
+            3 => decode::<SetParametersRequest>(&sample.0, fast.is_some(), &what).and_then(|r| {
+                let results = set_parameters(&r.body, params, pending);
+                let changed: Vec<Parameter> = r
+                    .body
+                    .parameters
+                    .iter()
+                    .zip(&results)
+                    .filter(|(_, ok)| ok.successful)
+                    .map(|(p, _)| p.clone())
+                    .collect();
+                if !changed.is_empty() {
+                    announce(changed);
+                }
+                encode(r.header, &results, &what)
+            }),
+            4 => decode::<NamesRequest>(&sample.0, fast.is_some(), &what).and_then(|r| {
+                let descriptors = lock(params).describe(&r.body.names);
+                encode(r.header, &descriptors, &what)
+            }),
+            _ => decode::<SetParametersRequest>(&sample.0, fast.is_some(), &what).and_then(|r| {
+                let mut current = lock(params);
+                let result = match current.with_all(&r.body.parameters) {
+                    Ok((next, pipeline)) => {
+                        *current = next;
+                        *lock(pending) = Some(pipeline);
+                        drop(current);
+                        announce(r.body.parameters.clone());
+                        SetParametersResult {
+                            successful: true,
+                            reason: String::new(),
+                        }
+                    }
+                    Err(reason) => SetParametersResult {
+                        successful: false,
+                        reason,
+                    },
+                };
+                encode(r.header, &result, &what)
+            }),
+        };
+        let sent = reply.and_then(|payload| {
+            let options = WriteOptionsBuilder::new()
+                .related_sample_identity_opt(fast)
+                .build();
+            s.replies
+                .write_with_options(CdrPayload(payload), options)
+                .map(|_| ())
+                .map_err(|e| format!("replying on {}: {e}", s.name))
+        });
+        if let Err(error) = sent {
+            log(&Event::Malformed { error });
+        }
+    }
+}
+
+/// A request: with rmw_cyclonedds_cpp's header ahead of the body, or (`fast`, rmw_fastrtps_cpp)
+/// the body alone.
+fn decode<T: serde::de::DeserializeOwned>(
+    payload: &[u8],
+    fast: bool,
+    what: &str,
+) -> Result<Request<T>, String> {
+    if fast {
+        let body = gtd_ros::from_cdr_owned(payload, what).map_err(|e| e.to_string())?;
+        return Ok(Request { header: None, body });
+    }
+    let r: CycloneRequest<T> = gtd_ros::from_cdr_owned(payload, what).map_err(|e| e.to_string())?;
+    Ok(Request {
+        header: Some(r.header),
+        body: r.body,
+    })
+}
+
+/// A reply: the request's header (if it had one) then the body.
+fn encode<T: Serialize>(
+    header: Option<RequestHeader>,
+    body: &T,
+    what: &str,
+) -> Result<Vec<u8>, String> {
+    match header {
+        Some(header) => gtd_ros::to_cdr(&Reply { header, body }, what),
+        None => gtd_ros::to_cdr(body, what),
+    }
+    .map_err(|e| e.to_string())
+}
+
+/// `set_parameters`: each parameter validated and applied on its own, in order; an accepted
+/// one replaces the pipeline the worker takes before its next frame.
+fn set_parameters(
+    req: &SetParametersRequest,
+    params: &Mutex<Parameters>,
+    pending: &Mutex<Option<Pipeline>>,
+) -> Vec<SetParametersResult> {
+    req.parameters
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            if i >= MAX_REQUEST_ITEMS {
+                return SetParametersResult {
+                    successful: false,
+                    reason: format!("more than {MAX_REQUEST_ITEMS} parameters in one request"),
+                };
+            }
+            let mut current = lock(params);
+            match current.with(p) {
+                Ok((next, pipeline)) => {
+                    *current = next;
+                    *pending.lock().unwrap_or_else(PoisonError::into_inner) = Some(pipeline);
+                    SetParametersResult {
+                        successful: true,
+                        reason: String::new(),
+                    }
+                }
+                Err(reason) => SetParametersResult {
+                    successful: false,
+                    reason,
+                },
+            }
+        })
+        .collect()
 }
 
 fn worker_loop<L>(
-    pipeline: &Pipeline,
+    mut pipeline: Pipeline,
+    pending: &Mutex<Option<Pipeline>>,
     w: &Writers,
     options: &NodeOptions,
     slot: &Slot<Frame>,
@@ -437,6 +839,13 @@ fn worker_loop<L>(
             Take::Empty => continue,
             Take::Closed => return,
         };
+        if let Some(p) = pending
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take()
+        {
+            pipeline = p;
+        }
         let start = Instant::now();
         let detection = match pipeline.run(&frame.points) {
             Ok(d) => d,
@@ -509,6 +918,47 @@ mod tests {
             let e = domain_id_from_env(Some(bad)).unwrap_err().to_string();
             assert!(e.contains("ROS_DOMAIN_ID") && e.contains(bad), "{e}");
         }
+    }
+
+    /// rmw_cyclonedds_cpp's framing: 8 client bytes and the sequence number ahead of the
+    /// request, echoed ahead of the reply; a truncated or lying request is an error.
+    #[test]
+    fn requests_and_replies_carry_the_cyclone_header() {
+        let mut req = vec![0, 1, 0, 0];
+        req.extend_from_slice(&[1, 2, 3, 4, 5, 6, 7, 8]);
+        req.extend_from_slice(&42i64.to_le_bytes());
+        req.extend_from_slice(&1u32.to_le_bytes());
+        req.extend_from_slice(&4u32.to_le_bytes());
+        req.extend_from_slice(b"abc\0");
+        let r = decode::<NamesRequest>(&req, false, "rq").unwrap();
+        let header = r.header.unwrap();
+        assert_eq!(header.client, [1, 2, 3, 4, 5, 6, 7, 8]);
+        assert_eq!(header.seq, 42);
+        assert_eq!(r.body.names, ["abc"]);
+        let reply = encode(r.header, &vec![7u8, 9], "rr").unwrap();
+        assert_eq!(&reply[4..20], &req[4..20]);
+        assert_eq!(&reply[20..], &[2, 0, 0, 0, 7, 9]);
+        // A claimed 2^31 names in a few bytes, and truncations, are errors.
+        let mut huge = req[..20].to_vec();
+        huge.extend_from_slice(&(1u32 << 31).to_le_bytes());
+        huge.extend_from_slice(&[0; 8]);
+        assert!(decode::<NamesRequest>(&huge, false, "rq").is_err());
+        for n in 0..req.len() {
+            assert!(
+                decode::<NamesRequest>(&req[..n], false, "rq").is_err(),
+                "{n}"
+            );
+        }
+        // rmw_fastrtps_cpp: the body alone, both ways.
+        let mut fast = vec![0, 1, 0, 0];
+        fast.extend_from_slice(&req[20..]);
+        let r = decode::<NamesRequest>(&fast, true, "rq").unwrap();
+        assert!(r.header.is_none());
+        assert_eq!(r.body.names, ["abc"]);
+        assert_eq!(
+            encode(None, &vec![7u8], "rr").unwrap()[4..],
+            [1, 0, 0, 0, 7]
+        );
     }
 
     proptest! {
