@@ -1487,7 +1487,14 @@ mod tests {
                 second_view: None,
                 ..base
             };
-            let s = hold_scene(&spec).unwrap();
+            // A draw whose holds do not fit on the smaller board is no case (the placement's
+            // own error, tested in `invalid_specs_are_named`); any other error fails.
+            let s = match hold_scene(&spec) {
+                Err(SceneError::InvalidParameter { name, .. }) if name == "holds" => {
+                    return Err(proptest::test_runner::TestCaseError::reject("holds do not fit"));
+                }
+                other => other.unwrap(),
+            };
             proptest::prop_assert_eq!(s.points.len(), s.labels.len());
             proptest::prop_assert!(!s.points.is_empty());
             let camera = s.to_board(s.cameras[0]);
