@@ -133,6 +133,22 @@ pub(crate) fn score_labels(
     label_map_points(&positions, &scores, labels, 1.5 * cs).map_err(|e| e.to_string())
 }
 
+/// The label of the labelled point nearest `p` within `reach`, if any.
+pub(crate) fn nearest_label<L: Copy>(
+    points: &[DVec3],
+    labels: &[L],
+    p: DVec3,
+    reach: f64,
+) -> Option<L> {
+    points
+        .iter()
+        .zip(labels)
+        .map(|(q, l)| ((*q - p).length_squared(), *l))
+        .filter(|(d2, _)| *d2 <= reach * reach)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, l)| l)
+}
+
 /// Runs `method` on `scene` and scores it against the labels.
 pub fn evaluate(scene: &LabelledScene, method: Method) -> Result<(Metrics, Detection), String> {
     let c = config(method);
@@ -148,16 +164,7 @@ pub fn evaluate(scene: &LabelledScene, method: Method) -> Result<(Metrics, Detec
         .collect();
     let samples = score_labels(&d, &labels, cs)?;
 
-    let nearest_label = |p: DVec3| -> Option<SurfaceLabel> {
-        scene
-            .points
-            .iter()
-            .zip(&scene.labels)
-            .map(|(q, l)| ((*q - p).length_squared(), *l))
-            .filter(|(d2, _)| *d2 <= 0.05 * 0.05)
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, l)| l)
-    };
+    let nearest_label = |p: DVec3| nearest_label(&scene.points, &scene.labels, p, 0.05);
     let mut m = Metrics {
         samples,
         threshold,

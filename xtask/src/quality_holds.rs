@@ -19,7 +19,7 @@ use gtd_eval::{auc, Sample};
 use gtd_pipeline::{preset, Detection, Method, Pipeline};
 use gtd_scene::{hold_scene, HoldGripper, HoldLabel, HoldScene, HoldSceneSpec};
 
-use crate::quality::{score_labels, Metrics};
+use crate::quality::{nearest_label, score_labels, Metrics};
 
 /// A target finds a hold when its best voxel lies this close to the hold's top (3-D; to a bar's
 /// crest segment).
@@ -113,16 +113,7 @@ pub fn evaluate(scene: &HoldScene, method: Method) -> Result<(HoldMetrics, Detec
         .collect();
     let core_samples = score_labels(&d, &core_labels, cs)?;
 
-    let nearest_label = |p: DVec3| -> Option<HoldLabel> {
-        scene
-            .points
-            .iter()
-            .zip(&scene.labels)
-            .map(|(q, l)| ((*q - p).length_squared(), *l))
-            .filter(|(d2, _)| *d2 <= LABEL_REACH * LABEL_REACH)
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, l)| l)
-    };
+    let nearest_label = |p: DVec3| nearest_label(&scene.points, &scene.labels, p, LABEL_REACH);
     let mut m = Metrics {
         samples,
         threshold,

@@ -138,6 +138,8 @@ pub struct GraspScorer {
     up: DVec3,
     grid: NeighbourGrid,
     footprint: Footprint,
+    /// cos and sin of `params.max_approach_tilt` (per pivot otherwise).
+    tilt_limit: (f64, f64),
 }
 
 impl GraspScorer {
@@ -156,6 +158,10 @@ impl GraspScorer {
             up,
             grid,
             footprint,
+            tilt_limit: (
+                params.max_approach_tilt.cos(),
+                params.max_approach_tilt.sin(),
+            ),
         })
     }
 
@@ -191,6 +197,14 @@ impl GraspScorer {
                 }
             })
             .collect()
+    }
+
+    /// The map's scores: [`GraspScorer::score_all_except`], then graded across the palm's reach
+    /// ([`crate::spread_over_palm`] with the palm radius) — what method `gtd` gives every pivot.
+    pub fn score_map(&self, pivots: &[DVec3], skip: &[bool]) -> Vec<GraspScore> {
+        let mut scores = self.score_all_except(pivots, skip);
+        crate::spread_over_palm(pivots, &mut scores, skip, self.params.palm_radius);
+        scores
     }
 
     /// Scores one pivot (a position on or within a voxel of the measured surface).
@@ -254,7 +268,7 @@ impl GraspScorer {
         // A leg reaches a face steeper than the largest approach tilt only by sliding along the
         // terrain: such a normal is turned toward the up, in its own vertical plane, to that
         // tilt (continuous in the normal, so G_P stays continuous on a dome's flank).
-        let (cos_max, sin_max) = (p.max_approach_tilt.cos(), p.max_approach_tilt.sin());
+        let (cos_max, sin_max) = self.tilt_limit;
         let up_part = normal.dot(self.up);
         if up_part < cos_max {
             let across = normal - up_part * self.up;
@@ -602,17 +616,16 @@ impl GraspScorer {
                     // An unseen side is neutral only as a shadow, with the cloud continuing
                     // beyond it; where the data ends (the scan's border) there is no side to
                     // hold. Checked last: only for a pair that would become the best.
-                    let improves = best.map_or(true, |(v, _, _)| value > v);
+                    if best.is_some_and(|(v, _, _)| value <= v) {
+                        continue;
+                    }
                     let unseen_side = if sides[0].is_none() { k } else { opposite };
-                    if improves
-                        && sides.iter().any(Option::is_none)
+                    if sides.iter().any(Option::is_none)
                         && !self.data_beyond(origin, t1, t2, unseen_side, sectors)
                     {
                         continue;
                     }
-                    if improves {
-                        best = Some((value, k, opposite));
-                    }
+                    best = Some((value, k, opposite));
                 }
                 match best {
                     Some((value, k, opposite)) => {
@@ -677,9 +690,7 @@ impl GraspScorer {
             },
         }
     }
-}
 
-impl GraspScorer {
     /// Whether the cloud has points beyond sector `sector` of the frame (`t1`, `t2`) at
     /// `origin`: on the sector's centre line, 1.5–4 open radii from the axis (a shadow behind
     /// a hold ends there; the scan's border does not).

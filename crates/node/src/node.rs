@@ -719,23 +719,14 @@ fn serve<L, A>(
                 encode(r.header, &descriptors, &what)
             }),
             _ => decode::<SetParametersRequest>(&sample.0, fast.is_some(), &what).and_then(|r| {
-                let mut current = lock(params);
-                let result = match current.with_all(&r.body.parameters) {
-                    Ok((next, pipeline)) => {
-                        *current = next;
-                        *lock(pending) = Some(pipeline);
-                        drop(current);
-                        announce(r.body.parameters.clone());
-                        SetParametersResult {
-                            successful: true,
-                            reason: String::new(),
-                        }
-                    }
-                    Err(reason) => SetParametersResult {
-                        successful: false,
-                        reason,
-                    },
+                let result = {
+                    let mut current = lock(params);
+                    let outcome = current.with_all(&r.body.parameters);
+                    apply_change(outcome, &mut current, pending)
                 };
+                if result.successful {
+                    announce(r.body.parameters.clone());
+                }
                 encode(r.header, &result, &what)
             }),
         };
@@ -803,22 +794,33 @@ fn set_parameters(
                 };
             }
             let mut current = lock(params);
-            match current.with(p) {
-                Ok((next, pipeline)) => {
-                    *current = next;
-                    *pending.lock().unwrap_or_else(PoisonError::into_inner) = Some(pipeline);
-                    SetParametersResult {
-                        successful: true,
-                        reason: String::new(),
-                    }
-                }
-                Err(reason) => SetParametersResult {
-                    successful: false,
-                    reason,
-                },
-            }
+            let outcome = current.with(p);
+            apply_change(outcome, &mut current, pending)
         })
         .collect()
+}
+
+/// Applies a validated change — the new parameters, and the pipeline the worker takes before
+/// its next frame — or reports why it was refused (nothing changes then).
+fn apply_change(
+    outcome: Result<(Parameters, Pipeline), String>,
+    current: &mut Parameters,
+    pending: &Mutex<Option<Pipeline>>,
+) -> SetParametersResult {
+    match outcome {
+        Ok((next, pipeline)) => {
+            *current = next;
+            *lock(pending) = Some(pipeline);
+            SetParametersResult {
+                successful: true,
+                reason: String::new(),
+            }
+        }
+        Err(reason) => SetParametersResult {
+            successful: false,
+            reason,
+        },
+    }
 }
 
 fn worker_loop<L>(

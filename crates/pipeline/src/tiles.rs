@@ -703,14 +703,8 @@ impl Pipeline {
                 let scorer = GraspScorer::new(&terrain, params).map_err(stage_failed("grasp"))?;
                 let pivots: Vec<DVec3> = scores.iter().map(|s| grid.centre(s.index)).collect();
                 // Ground pivots are not scored, as in `Pipeline::run`.
-                let mut grasp = scorer.score_all_except(&pivots, &ground);
                 // Graded across the palm's reach (docs/METHOD.md, "Graded graspability").
-                gtd_grasp::spread_over_palm(
-                    &pivots,
-                    &mut grasp,
-                    &ground,
-                    scorer.params().palm_radius,
-                );
+                let grasp = scorer.score_map(&pivots, &ground);
                 for (s, g) in scores.iter_mut().zip(&grasp) {
                     s.graspability = g.graspability;
                 }
