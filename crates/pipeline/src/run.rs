@@ -777,8 +777,10 @@ impl Pipeline {
             .map_err(stage_failed("targets"))?;
         // Method `gtd`: many voxels of a hold score nearly alike (it can be grasped from a range
         // of directions); among the members within PEAK_TIE of the best G_P, the highest (terrain
-        // z; ties: nearest the centroid) is the best voxel — the hold's peak, where a planner
-        // puts the gripper (SPEC "Two methods" 8), not a point on its rim or flank.
+        // z; ties: the higher G_P, then nearest the centroid) is the best voxel — the hold's
+        // peak, where a planner puts the gripper (SPEC "Two methods" 8), not a point on its rim
+        // or flank. G_P before distance: with graded G_P the voxels of one layer differ, and a
+        // near-tie of distances (rounded centroid sums) must not pick between them.
         if c.method == Method::Gtd {
             // A target spanning two holds whose graspable flanks touch (HubRobo's holds, 6–8 cm
             // apart) is one target per hold top (docs/METHOD.md, "Targets").
@@ -787,16 +789,41 @@ impl Pipeline {
                     .map_err(stage_failed("targets"))?;
             for t in &mut clusters {
                 let floor = t.score - PEAK_TIE;
-                let key = |p: DVec3| (p.z, -(p - t.centroid).length());
-                let mut best: Option<(usize, DVec3, f64)> = None;
-                for &i in &t.member_indices {
-                    let (Some(&g), Some(&p)) = (gp.get(i), pivots.get(i)) else {
-                        continue;
-                    };
-                    if g >= floor && best.map_or(true, |(_, b, _)| key(p) > key(b)) {
-                        best = Some((i, p, g));
-                    }
-                }
+                // Members in reach of the best G_P; the highest of them; its best G_P.
+                let eligible: Vec<(usize, DVec3, f64)> = t
+                    .member_indices
+                    .iter()
+                    .filter_map(|&i| Some((i, *pivots.get(i)?, *gp.get(i)?)))
+                    .filter(|(_, _, g)| *g >= floor)
+                    .collect();
+                let top = eligible
+                    .iter()
+                    .map(|(_, p, _)| p.z)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let at_top = |p: &DVec3| p.z == top;
+                let top_g = eligible
+                    .iter()
+                    .filter(|(_, p, _)| at_top(p))
+                    .map(|(_, _, g)| *g)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                // G_P equal to rounding (1e-9) is a tie, broken by the distance to the centroid;
+                // distances equal to rounding (1e-9 m: two voxels placed symmetrically about
+                // it) by the pivot's order, which does not move with the cloud.
+                let peak: Vec<(usize, DVec3, f64)> = eligible
+                    .iter()
+                    .filter(|(_, p, g)| at_top(p) && *g >= top_g - 1e-9)
+                    .copied()
+                    .collect();
+                let distance = |p: DVec3| (p - t.centroid).length();
+                let nearest = peak
+                    .iter()
+                    .map(|(_, p, _)| distance(*p))
+                    .fold(f64::INFINITY, f64::min);
+                let best = peak
+                    .iter()
+                    .filter(|(_, p, _)| distance(*p) <= nearest + 1e-9)
+                    .min_by_key(|(i, _, _)| *i)
+                    .copied();
                 if let Some((i, p, g)) = best {
                     (t.best_index, t.best, t.score) = (i, p, g);
                 }
