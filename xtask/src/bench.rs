@@ -27,6 +27,47 @@ pub const CASES: [(&str, &str); 9] = [
     ("matching-only", "artificial_rocks.pcd at 1 cm, SCAR-E, H_add 1: voxel matching alone"),
 ];
 
+/// The speed goals of issue 28 ("Speed per core"): case, threads, goal for the median
+/// end-to-end time [ms], peak RSS ceiling [MB] ("peak RSS does not grow": the case's peak at
+/// that thread count on 2026-12-25, this machine kind, plus 5 %), and what the goal stands for.
+pub const GOALS: [(&str, usize, f64, f64, &str); 5] = [
+    (
+        "rocks-interp",
+        1,
+        60.0,
+        65.0,
+        "artificial_rocks, SCAR-E 1 cm, interpolation: 10x the C++ reference per core",
+    ),
+    (
+        "primitives-scenario1",
+        1,
+        430.0,
+        190.0,
+        "primitive_shapes_scan, scenario1: 10x the reference per core",
+    ),
+    (
+        "holds-hubrobo-2mm",
+        1,
+        17.0,
+        17.0,
+        "leaning_bouldering_holds, HubRobo 2 mm: 10x the reference per core",
+    ),
+    (
+        "synthetic-1.2M",
+        1,
+        60.0,
+        141.0,
+        "stands in for a 660 k-point real-time scan (goal 34 ms there)",
+    ),
+    (
+        "realtime-cycle",
+        2,
+        30.0,
+        66.0,
+        "real-time rig cycle, 2 threads",
+    ),
+];
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     if v.is_empty() {
@@ -401,8 +442,62 @@ usage: cargo xtask bench [--quick] [--json FILE]
        cargo xtask bench --scaling [RUNS]     end-to-end time against solid voxels
        cargo xtask bench --ros-bag            MCAP messages per second
 Each case runs in its own process (release build, rayon's default threads); times exclude file
-I/O and rendering. --quick: 3 runs per case instead of 10. --json FILE: also write the results.
+I/O and rendering. Then the speed goals of issue 28, each at its own thread count, with their
+status. --quick: 3 runs per case instead of 10. --json FILE: also write the results.
 Cases:";
+
+/// Runs every [`GOALS`] case at its thread count (`RAYON_NUM_THREADS` of its process) and
+/// prints one row per goal with its status.
+fn goal_rows(exe: &std::path::Path, runs: usize) -> Result<Vec<Value>, String> {
+    println!("goals (issue 28, speed per core): median end-to-end ms at the goal's threads");
+    println!(
+        "{:<24} {:>7} {:>10} {:>8} {:>9} {:>8}  status",
+        "case", "threads", "median ms", "goal", "RSS MB", "ceiling"
+    );
+    let mut rows = Vec::new();
+    for (case, threads, goal_ms, rss_ceiling, what) in GOALS {
+        let out = Command::new(exe)
+            .args(["bench", "--case", case, &runs.to_string()])
+            .env("RAYON_NUM_THREADS", threads.to_string())
+            .output()
+            .map_err(|e| e.to_string())?;
+        if !out.status.success() {
+            return Err(format!(
+                "bench goal case {case} failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            ));
+        }
+        let line = String::from_utf8_lossy(&out.stdout);
+        let v: Value =
+            serde_json::from_str(line.trim()).map_err(|e| format!("{case}: {e}: {line}"))?;
+        if let Some(why) = v["skipped"].as_str() {
+            println!("{case:<24} skipped: {why}");
+            rows.push(json!({"case": case, "skipped": why}));
+            continue;
+        }
+        let ms = v["total_ms"]["median"].as_f64().unwrap_or(f64::NAN);
+        let rss = v["peak_rss_mb"].as_f64().unwrap_or(f64::NAN);
+        let status = match (ms <= goal_ms, rss <= rss_ceiling) {
+            (true, true) => "met".to_string(),
+            (false, true) => format!("not met ({:.1}x the goal)", ms / goal_ms),
+            (true, false) => "time met, RSS above its ceiling".to_string(),
+            (false, false) => format!(
+                "not met ({:.1}x the goal; RSS above its ceiling)",
+                ms / goal_ms
+            ),
+        };
+        println!(
+            "{case:<24} {threads:>7} {ms:>10.1} {goal_ms:>8.0} {rss:>9.0} {rss_ceiling:>8.0}  {status}"
+        );
+        rows.push(json!({
+            "case": case, "threads": threads, "median_ms": ms, "goal_ms": goal_ms,
+            "peak_rss_mb": rss, "rss_ceiling_mb": rss_ceiling, "met": ms <= goal_ms && rss <= rss_ceiling,
+            "what": what, "stages": v["stages"],
+        }));
+    }
+    println!("gtd node at 10 Hz (>= 18 of 20 frames, median latency <= 150 ms): not measured by this bench");
+    Ok(rows)
+}
 
 /// `cargo xtask bench`.
 pub fn run(args: &[String]) -> Result<(), String> {
@@ -487,6 +582,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         v["what"] = json!(what);
         results.push(v);
     }
+    let goals = goal_rows(&exe, runs)?;
     let out = Command::new(&exe)
         .args(["bench", "--scaling", if quick { "2" } else { "5" }])
         .output()
@@ -512,7 +608,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         ros_bag["messages_per_second"].as_f64().unwrap_or(f64::NAN)
     );
     if let Some(path) = json_out {
-        let doc = json!({"runs": runs, "cases": results, "scaling": scaling, "ros_bag": ros_bag});
+        let doc = json!({"runs": runs, "cases": results, "goals": goals, "scaling": scaling, "ros_bag": ros_bag});
         std::fs::write(
             &path,
             serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?,
