@@ -16,27 +16,30 @@ pub fn decode_cloud(payload: &[u8], what: &str) -> Result<DecodedCloud, RosError
     gtd_ros::decode_points(&cloud, what)
 }
 
-/// The targets of a detection as plain ROS-side data, in the input frame. Method `gtd`: the
-/// grasp pose of the target's best voxel (approach = −pose approach, orientation = the pose's
-/// frame, z along the approach out of the surface); method `thesis` (no pose): down the terrain
-/// normal, the terrain frame's orientation.
+/// The targets of a detection as plain ROS-side data, in the input frame, as `gtd detect BAG`
+/// writes them to an MCAP (`gtd_report::ros::grasp_targets`, from targets.json). Method `gtd`:
+/// the target's grasp pose (its position, where the palm centre goes; approach = −pose
+/// approach; orientation = the pose's frame, z along the approach out of the surface); method
+/// `thesis` (no pose): at the best voxel, down the terrain normal, the terrain frame's
+/// orientation.
 pub fn grasp_targets(d: &Detection) -> Vec<GraspTarget> {
-    let rotation = DQuat::from_mat3(&d.frame.rotation);
+    let rotation = DQuat::from_mat3(&d.frame.rotation).normalize();
     let normal = d.frame.rotation * DVec3::Z;
     d.targets
         .iter()
         .map(|t| {
-            let (approach, orientation) = match &t.pose {
+            let (position, approach, orientation) = match &t.pose {
                 Some(p) => (
+                    p.input.position,
                     -p.input.approach,
                     DQuat::from_mat3(&p.input.rotation()).normalize(),
                 ),
-                None => (-normal, rotation),
+                None => (t.best_input, -normal, rotation),
             };
             GraspTarget {
                 rank: u32::try_from(t.rank).unwrap_or(u32::MAX),
                 score: t.score,
-                position: t.best_input,
+                position,
                 approach,
                 orientation,
             }
@@ -147,9 +150,14 @@ mod tests {
         assert_eq!(poses.header, header());
         assert_eq!(poses.poses.len(), d.targets.len());
         for (p, t) in poses.poses.iter().zip(&d.targets) {
+            // Method gtd: the grasp pose's position (targets.json's pose, the MCAP's).
+            let expected = t
+                .pose
+                .as_ref()
+                .map_or(t.best_input, |pose| pose.input.position);
             assert_eq!(
                 DVec3::new(p.position.x, p.position.y, p.position.z),
-                t.best_input
+                expected
             );
             // Method gtd: the pose's z axis is the grasp pose's approach (out of the surface).
             if let Some(pose) = &t.pose {

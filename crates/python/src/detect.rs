@@ -138,7 +138,7 @@ pub struct Target {
     score: f64,
     /// Number of combined points in the cluster.
     members: usize,
-    /// Best voxel centre, input frame (where to put the gripper).
+    /// Best voxel centre, input frame (method `gtd`: the palm goes to `pose_position`).
     position: (f64, f64, f64),
     /// Cluster centroid, input frame.
     centroid: (f64, f64, f64),
@@ -148,6 +148,10 @@ pub struct Target {
     centroid_terrain: (f64, f64, f64),
     /// Row of `Detection.map` of the best voxel.
     map_index: usize,
+    /// Method `gtd`: where the palm centre goes (the grasp pose's position, input frame: on the
+    /// approach axis through the best voxel, at the palm's height) — the position of
+    /// `targets.json`'s pose, the MCAP's and the live node's PoseArray; `None` in method `thesis`.
+    pose_position: Option<(f64, f64, f64)>,
     /// Method `gtd`: approach direction, input frame (unit, out of the surface into free space,
     /// along which the gripper closes); `None` in method `thesis`.
     approach: Option<(f64, f64, f64)>,
@@ -190,7 +194,8 @@ impl Target {
                 self.map_index,
             ) && (o.position_terrain, o.centroid_terrain)
                 == (self.position_terrain, self.centroid_terrain)
-                && (o.approach, o.x_axis, o.y_axis) == (self.approach, self.x_axis, self.y_axis)
+                && (o.pose_position, o.approach, o.x_axis, o.y_axis)
+                    == (self.pose_position, self.approach, self.x_axis, self.y_axis)
         })
     }
 
@@ -205,6 +210,7 @@ impl Target {
         d.set_item("position_terrain", self.position_terrain)?;
         d.set_item("centroid_terrain", self.centroid_terrain)?;
         d.set_item("map_index", self.map_index)?;
+        d.set_item("pose_position", self.pose_position)?;
         d.set_item("approach", self.approach)?;
         d.set_item("x_axis", self.x_axis)?;
         d.set_item("y_axis", self.y_axis)?;
@@ -276,6 +282,7 @@ impl Detection {
                 position_terrain: tuple3(t.best_terrain),
                 centroid_terrain: tuple3(t.centroid_terrain),
                 map_index: t.best_pivot,
+                pose_position: t.pose.as_ref().map(|p| tuple3(p.input.position)),
                 approach: t.pose.as_ref().map(|p| tuple3(p.input.approach)),
                 x_axis: t.pose.as_ref().map(|p| tuple3(p.input.x_axis)),
                 y_axis: t.pose.as_ref().map(|p| tuple3(p.input.y_axis)),

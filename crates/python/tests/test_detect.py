@@ -44,7 +44,12 @@ def assert_same_as_cli(det, out_dir):
         if "pose" in c:
             # Method gtd: the approach pose of targets.json, input frame.
             p = c["pose"]["input"]
-            for ours, key in [(t.approach, "approach"), (t.x_axis, "x_axis"), (t.y_axis, "y_axis")]:
+            for ours, key in [
+                (t.pose_position, "position"),
+                (t.approach, "approach"),
+                (t.x_axis, "x_axis"),
+                (t.y_axis, "y_axis"),
+            ]:
                 assert ours == (p[key]["x"], p[key]["y"], p[key]["z"])
             a, x, y = (np.array(v) for v in (t.approach, t.x_axis, t.y_axis))
             assert abs(np.dot(np.cross(x, y), a) - 1.0) < 1e-9  # right-handed, orthonormal

@@ -103,7 +103,7 @@ class Target:
         """Number of combined points in the cluster."""
     @property
     def position(self) -> Vec3:
-        """Best voxel centre, input frame: where to put the gripper."""
+        """Best voxel centre, input frame (method gtd: the palm goes to ``pose_position``)."""
     @property
     def centroid(self) -> Vec3:
         """Cluster centroid, input frame."""
@@ -116,6 +116,10 @@ class Target:
     @property
     def map_index(self) -> int:
         """Row of ``Detection.map`` holding the best voxel."""
+    @property
+    def pose_position(self) -> Optional[Vec3]:
+        """Method gtd: the grasp pose's position, input frame (where the palm centre goes; the
+        position of targets.json's pose, the MCAP's and the live node's PoseArray); None in thesis."""
     @property
     def approach(self) -> Optional[Vec3]:
         """Method gtd: approach direction, input frame (unit, into free space); None in thesis."""
