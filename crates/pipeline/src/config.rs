@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::config_range::key_range;
 use crate::PipelineError;
 
 /// Every parameter of the detector. Serialises to/from TOML; unknown keys are rejected so a
@@ -626,17 +627,20 @@ impl Config {
                 why,
             })
         };
+        // The bounds are the ranges of `CONFIG_CONSTRAINTS` (a key missing there fails here).
+        let float_ok = |key: &str, v: f64| key_range(key).is_some_and(|r| r.contains_float(v));
+        let integer_ok = |key: &str, v: i128| key_range(key).is_some_and(|r| r.contains_integer(v));
         let cs = self.grid.voxel_size;
-        if !(cs.is_finite() && cs > 0.0) {
+        if !float_ok("grid.voxel_size", cs) {
             return bad(
                 "grid.voxel_size",
                 format!("must be a positive length in metres, got {cs}"),
             );
         }
-        if self.grid.cell_budget == 0 {
+        if !integer_ok("grid.cell_budget", i128::from(self.grid.cell_budget)) {
             return bad("grid.cell_budget", "must be at least 1".into());
         }
-        if self.matching.tsv < 0 || self.matching.tsv > u32::MAX as i64 {
+        if !integer_ok("matching.tsv", i128::from(self.matching.tsv)) {
             return bad(
                 "matching.tsv",
                 format!(
@@ -652,14 +656,14 @@ impl Config {
                     .into(),
             );
         }
-        if self.gripper.h_add > 4096 {
+        if !integer_ok("gripper.h_add", self.gripper.h_add as i128) {
             return bad(
                 "gripper.h_add",
                 format!("must be in 0..=4096 layers, got {}", self.gripper.h_add),
             );
         }
         let t = self.matching.graspability_threshold;
-        if !(t.is_finite() && (0.0..=1.0).contains(&t)) {
+        if !float_ok("matching.graspability_threshold", t) {
             return bad(
                 "matching.graspability_threshold",
                 format!("must be in [0, 1], got {t}"),
@@ -680,17 +684,6 @@ impl Config {
                 "curvature.cluster_tolerance",
                 self.curvature.cluster_tolerance,
             ),
-        ] {
-            if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
-                    return bad(
-                        name,
-                        format!("must be a positive length in metres, got {v}"),
-                    );
-                }
-            }
-        }
-        for (name, v) in [
             ("curvature.radius", self.curvature.radius),
             ("ground.clearance", self.ground.clearance),
             ("ground.cell", self.ground.cell),
@@ -698,7 +691,7 @@ impl Config {
             ("ground.window", Some(self.ground.window)),
         ] {
             if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
+                if !float_ok(name, v) {
                     return bad(
                         name,
                         format!("must be a positive length in metres, got {v}"),
@@ -706,8 +699,20 @@ impl Config {
                 }
             }
         }
-        if !self.curvature.k_min.is_finite() {
-            return bad("curvature.k_min", "must be finite".into());
+        let n = self.curvature.min_neighbors;
+        if !integer_ok("curvature.min_neighbors", n as i128) {
+            return bad(
+                "curvature.min_neighbors",
+                format!("must be a point count, got {n}"),
+            );
+        }
+        // The curvature stage refuses a negative floor (it would fail every frame).
+        let k = self.curvature.k_min;
+        if !float_ok("curvature.k_min", k) {
+            return bad(
+                "curvature.k_min",
+                format!("must be finite and >= 0, got {k}"),
+            );
         }
         for (name, v) in [
             ("orientation.viewpoint", self.orientation.viewpoint),

@@ -32,6 +32,7 @@
 
 mod config;
 mod config_doc;
+mod config_range;
 mod run;
 pub mod tiles;
 
@@ -42,6 +43,9 @@ pub use config::{
     DEFAULT_PRESET, GRIPPER_DEFAULT_KEYS, PRESET_GRIPPER, PRESET_NAMES, THESIS_CURVATURE_RADIUS,
 };
 pub use config_doc::CONFIG_KEYS;
+pub use config_range::{
+    key_constraint, key_range, KeyConstraint, KeyRange, CONFIG_CONSTRAINTS, POSITIVE,
+};
 pub use gtd_grasp::{GraspFit, GraspPose, GraspScore};
 /// The stage crates' own choice types used by [`Config`], re-exported so that callers can set
 /// them without depending on the stage crates.
