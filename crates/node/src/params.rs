@@ -10,13 +10,19 @@
 //! `SetParametersResult` and nothing changes. `preset` is read-only (the values in effect are
 //! the parameters).
 //!
+//! `describe_parameters` gives each numeric key with a bound its range (a closed range, step 0,
+//! from [`gtd_pipeline::CONFIG_CONSTRAINTS`], the table the config's validation checks against;
+//! an open bound such as `> 0` as the nearest closed one, said so in `additional_constraints`)
+//! and every constrained key its constraint in words. A set outside a declared range is refused
+//! with the parameter and the range before anything else is checked, as rclcpp refuses it.
+//!
 //! On the wire: requests on `rq/<node>/<service>Request`, replies on
 //! `rr/<node>/<service>Reply`; rmw_cyclonedds_cpp starts each sample's CDR body with a 16-byte
 //! request header (the last 8 bytes of the client's GUID, a 64-bit sequence number) that the
 //! reply repeats, rmw_fastrtps_cpp sends the body alone with a related sample identity and
 //! expects the request's sample identity as the reply's.
 
-use gtd_pipeline::{Config, Pipeline};
+use gtd_pipeline::{Config, KeyRange, Pipeline, POSITIVE};
 use serde::{Deserialize, Serialize};
 
 /// Most names or parameters answered in one request (a longer request is refused).
@@ -178,9 +184,9 @@ pub struct ParameterDescriptor {
     pub read_only: bool,
     /// Whether its type may change (never here).
     pub dynamic_typing: bool,
-    /// At most one range (none given: the config's validation is the constraint).
+    /// At most one range: a double parameter's valid values (none: no bound).
     pub floating_point_range: Vec<FloatingPointRange>,
-    /// At most one range.
+    /// At most one range: an integer parameter's valid values (none: no bound).
     pub integer_range: Vec<IntegerRange>,
 }
 
@@ -369,6 +375,9 @@ impl Parameters {
     }
 
     /// `describe_parameters`: a descriptor per name (an unknown name: name only, type not set).
+    /// A numeric key with a bound has its range ([`gtd_pipeline::CONFIG_CONSTRAINTS`], what
+    /// the config's validation accepts; step 0: continuous) and every constrained key its
+    /// constraint in words.
     pub fn describe(&self, names: &[String]) -> Vec<ParameterDescriptor> {
         names
             .iter()
@@ -385,19 +394,46 @@ impl Parameters {
                     .find(|(k, _)| k == n)
                     .map(|(_, d)| d.to_string())
                     .unwrap_or_default();
-                ParameterDescriptor {
+                let mut d = ParameterDescriptor {
                     name: n.clone(),
                     kind: v.kind,
                     description,
-                    additional_constraints: if n == "preset" {
-                        "read-only: the values in effect are the other parameters".into()
-                    } else {
-                        "checked as in a config file (`gtd config`); applies from the next frame"
-                            .into()
-                    },
                     read_only: n == "preset",
                     ..Default::default()
+                };
+                if d.read_only {
+                    d.additional_constraints =
+                        "read-only: the values in effect are the other parameters".into();
+                    return d;
                 }
+                let constraint = gtd_pipeline::key_constraint(n);
+                let mut words: Vec<String> =
+                    constraint.map(|c| c.text.to_string()).into_iter().collect();
+                match range_of(n, v.kind) {
+                    Some(KeyRange::Float { from, to }) => {
+                        d.floating_point_range.push(FloatingPointRange {
+                            from_value: from,
+                            to_value: to,
+                            step: 0.0,
+                        });
+                        words.extend(range_notes(from == POSITIVE, to == f64::MAX, "double"));
+                    }
+                    Some(KeyRange::Integer { from, to }) => {
+                        d.integer_range.push(IntegerRange {
+                            from_value: from,
+                            to_value: to,
+                            step: 0,
+                        });
+                        words.extend(range_notes(false, to == i64::MAX, "int64"));
+                    }
+                    None => {}
+                }
+                words.push(
+                    "checked as in a config file (`gtd config`); applies from the next frame"
+                        .into(),
+                );
+                d.additional_constraints = words.join("; ");
+                d
             })
             .collect()
     }
@@ -456,6 +492,9 @@ impl Parameters {
                 kind::name(p.value.kind)
             ));
         }
+        if let Some(reason) = out_of_range(p) {
+            return Err(reason);
+        }
         let new = to_toml(&p.value).ok_or_else(|| format!("`{}`: unsupported type", p.name))?;
         let mut node = tree;
         let mut parts = p.name.split('.').peekable();
@@ -473,6 +512,59 @@ impl Parameters {
         }
         Ok(())
     }
+}
+
+/// The range a parameter of type `kind` declares: its key's, when the key is a number of that
+/// type (a double range for a double, an integer range for an integer).
+fn range_of(name: &str, kind: u8) -> Option<KeyRange> {
+    match (gtd_pipeline::key_range(name)?, kind) {
+        (r @ KeyRange::Float { .. }, kind::DOUBLE)
+        | (r @ KeyRange::Integer { .. }, kind::INTEGER) => Some(r),
+        _ => None,
+    }
+}
+
+/// What an end of a range that is not the bound itself stands for (rcl ranges are closed).
+fn range_notes(positive: bool, unbounded: bool, largest: &str) -> Vec<String> {
+    let mut notes = Vec::new();
+    if positive {
+        notes.push(format!(
+            "from_value {POSITIVE:e} (the smallest positive double) stands for > 0"
+        ));
+    }
+    if unbounded {
+        notes.push(format!("to_value is the largest {largest}: no upper bound"));
+    }
+    notes
+}
+
+/// The reason a value outside its parameter's range is refused, as rclcpp checks ranges before
+/// the value is applied; `None` when it is inside (or the parameter has no range).
+fn out_of_range(p: &Parameter) -> Option<String> {
+    let range = range_of(&p.name, p.value.kind)?;
+    let (inside, value, what) = match range {
+        KeyRange::Float { .. } => (
+            range.contains_float(p.value.double_value),
+            p.value.double_value.to_string(),
+            "floating point",
+        ),
+        KeyRange::Integer { .. } => (
+            range.contains_integer(i128::from(p.value.integer_value)),
+            p.value.integer_value.to_string(),
+            "integer",
+        ),
+    };
+    if inside {
+        return None;
+    }
+    let words = gtd_pipeline::key_constraint(&p.name)
+        .and_then(|c| c.text.split(';').next())
+        .map(|words| format!(" ({words})"))
+        .unwrap_or_default();
+    Some(format!(
+        "parameter `{}` = {value} does not comply with its {what} range {range}{words}",
+        p.name
+    ))
 }
 
 /// The parameters a ROS 2 parameter file (`--params-file`, as `ros2 run … --ros-args
@@ -678,6 +770,227 @@ mod tests {
         assert_eq!(d[1].kind, kind::DOUBLE);
         assert!(d[1].description.contains("m"), "{:?}", d[1]);
         assert_eq!(d[2].kind, kind::NOT_SET);
+    }
+
+    fn integer(name: &str, v: i64) -> Parameter {
+        Parameter {
+            name: name.into(),
+            value: ParameterValue {
+                kind: kind::INTEGER,
+                integer_value: v,
+                ..Default::default()
+            },
+        }
+    }
+
+    /// The parameters with every optional key set (the gripper geometry too).
+    fn all_keys() -> Parameters {
+        let mut c = gtd_pipeline::preset("scenario4-prescan").unwrap();
+        c.gripper.params = Some(c.gripper_params().unwrap());
+        c.preprocess.interp_spacing = Some(0.004);
+        c.preprocess.interp_max_edge = Some(0.5);
+        c.preprocess.interp_max_gap = Some(0.03);
+        c.ground.clearance = Some(0.02);
+        c.ground.cell = Some(0.03);
+        c.curvature.radius = Some(0.05);
+        c.curvature.peak_distance = Some(0.01);
+        c.curvature.cluster_tolerance = Some(0.06);
+        Parameters::new(c)
+    }
+
+    #[test]
+    fn descriptors_carry_the_config_ranges() {
+        let p = params();
+        let names: Vec<String> = [
+            "matching.graspability_threshold",
+            "grid.voxel_size",
+            "matching.tsv",
+            "matching.ground_threshold",
+            "orientation.up",
+            "method",
+            "preprocess.downsample",
+        ]
+        .map(String::from)
+        .into();
+        let d = p.describe(&names);
+        let threshold = &d[0];
+        assert_eq!(
+            threshold.floating_point_range,
+            [FloatingPointRange {
+                from_value: 0.0,
+                to_value: 1.0,
+                step: 0.0
+            }]
+        );
+        assert!(threshold.integer_range.is_empty() && !threshold.read_only);
+        let voxel = &d[1].floating_point_range[0];
+        assert_eq!((voxel.from_value, voxel.to_value), (POSITIVE, f64::MAX));
+        assert!(
+            d[1].additional_constraints.starts_with("> 0 [m]")
+                && d[1].additional_constraints.contains("stands for > 0")
+                && d[1].additional_constraints.contains("no upper bound"),
+            "{:?}",
+            d[1]
+        );
+        assert_eq!(
+            d[2].integer_range,
+            [IntegerRange {
+                from_value: 0,
+                to_value: u32::MAX as i64,
+                step: 0
+            }]
+        );
+        assert!(d[2].floating_point_range.is_empty());
+        for free in &d[3..] {
+            assert!(
+                free.floating_point_range.is_empty() && free.integer_range.is_empty(),
+                "{free:?}"
+            );
+        }
+        assert!(
+            d[3].additional_constraints.starts_with("finite"),
+            "{:?}",
+            d[3]
+        );
+        assert!(
+            d[4].additional_constraints.contains("not all zero"),
+            "{:?}",
+            d[4]
+        );
+        assert!(
+            d[5].additional_constraints.contains("\"thesis\""),
+            "{:?}",
+            d[5]
+        );
+        assert!(d[6]
+            .additional_constraints
+            .starts_with("checked as in a config file"));
+        // Every declared range is the table's, typed as its parameter.
+        let all = all_keys();
+        let every = all.list(&ListParametersRequest::default()).names;
+        let mut ranges = 0;
+        for d in all.describe(&every) {
+            let range = gtd_pipeline::key_range(&d.name);
+            match (range, d.kind) {
+                (Some(KeyRange::Float { from, to }), kind::DOUBLE) => {
+                    let r = &d.floating_point_range;
+                    assert!(r.len() == 1 && r[0].from_value == from && r[0].to_value == to);
+                    assert!(r[0].step == 0.0 && d.integer_range.is_empty(), "{d:?}");
+                    ranges += 1;
+                }
+                (Some(KeyRange::Integer { from, to }), kind::INTEGER) => {
+                    let r = &d.integer_range;
+                    assert!(r.len() == 1 && r[0].from_value == from && r[0].to_value == to);
+                    assert!(r[0].step == 0 && d.floating_point_range.is_empty(), "{d:?}");
+                    ranges += 1;
+                }
+                (None, _) => {
+                    assert!(d.floating_point_range.is_empty() && d.integer_range.is_empty())
+                }
+                other => panic!("{}: range {other:?} for a {}", d.name, kind::name(d.kind)),
+            }
+        }
+        assert!(ranges >= 25, "{ranges} parameters with a range");
+    }
+
+    #[test]
+    fn a_set_outside_a_range_is_refused_naming_the_range() {
+        let p = params();
+        let e = p
+            .with(&double("matching.graspability_threshold", 1.5))
+            .unwrap_err();
+        assert_eq!(
+            e,
+            "parameter `matching.graspability_threshold` = 1.5 does not comply with its \
+             floating point range [0, 1] (0 to 1)"
+        );
+        let e = p
+            .with(&double("matching.graspability_threshold", f64::NAN))
+            .unwrap_err();
+        assert!(e.contains("= NaN does not comply"), "{e}");
+        let e = p.with(&integer("matching.tsv", -1)).unwrap_err();
+        assert!(e.contains("`matching.tsv` = -1") && e.contains("integer range [0, 4294967295]"));
+        let e = p.with(&double("grid.voxel_size", 0.0)).unwrap_err();
+        assert!(
+            e.contains("[5e-324, 1.7976931348623157e308] (> 0 [m]"),
+            "{e}"
+        );
+        // Never half-applied: with a valid change beside it, nothing changes.
+        let e = p
+            .with_all(&[
+                integer("matching.tsv", 100),
+                double("matching.graspability_threshold", -0.1),
+            ])
+            .unwrap_err();
+        assert!(
+            e.contains("graspability_threshold") && e.contains("[0, 1]"),
+            "{e}"
+        );
+        assert_eq!(p.config().matching.tsv, 120);
+        // Within the range but refused by the rest of the validation: its reason.
+        let e = p.with(&double("grid.voxel_size", 1e-300)).unwrap_err();
+        assert!(!e.contains("range") && e.contains("voxel"), "{e}");
+        // The ends of a range are accepted where the rest of the config allows them.
+        let (q, _) = p
+            .with(&double("matching.graspability_threshold", 1.0))
+            .unwrap();
+        assert_eq!(q.config().matching.graspability_threshold, 1.0);
+        assert!(p
+            .with(&double("matching.graspability_threshold", 0.0))
+            .is_ok());
+        assert!(p.with(&integer("gripper.h_add", 0)).is_ok());
+        let e = p.with(&integer("gripper.h_add", 4097)).unwrap_err();
+        assert!(e.contains("[0, 4096]"), "{e}");
+        // Every range of every parameter: the nearest value beyond each end is refused with
+        // the range as its reason.
+        let all = all_keys();
+        let every = all.list(&ListParametersRequest::default()).names;
+        for d in all.describe(&every) {
+            let beyond: Vec<Parameter> =
+                match (d.floating_point_range.first(), d.integer_range.first()) {
+                    (Some(r), _) => [below(r.from_value), above(r.to_value)]
+                        .iter()
+                        .map(|&v| double(&d.name, v))
+                        .collect(),
+                    (_, Some(r)) => [r.from_value.checked_sub(1), r.to_value.checked_add(1)]
+                        .into_iter()
+                        .flatten()
+                        .map(|v| integer(&d.name, v))
+                        .collect(),
+                    _ => continue,
+                };
+            for b in beyond {
+                let e = all.with(&b).unwrap_err();
+                assert!(
+                    e.starts_with(&format!("parameter `{}` = ", d.name)) && e.contains("range ["),
+                    "{e}"
+                );
+            }
+        }
+        // A parameter file is held to the ranges too.
+        let file = from_params_file(
+            "/**:\n  ros__parameters:\n    matching.graspability_threshold: 2\n",
+            "gtd",
+            "/",
+        )
+        .unwrap();
+        let e = p.with_file_values(&file).unwrap_err();
+        assert!(e.contains("range [0, 1]"), "{e}");
+    }
+
+    /// The next double below `v` (finite), and above.
+    fn below(v: f64) -> f64 {
+        -above(-v)
+    }
+
+    fn above(v: f64) -> f64 {
+        if v == 0.0 {
+            f64::from_bits(1)
+        } else if v > 0.0 {
+            f64::from_bits(v.to_bits() + 1)
+        } else {
+            f64::from_bits(v.to_bits() - 1)
+        }
     }
 
     #[test]
