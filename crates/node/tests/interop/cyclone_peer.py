@@ -30,7 +30,11 @@ publishes. Checks (each failure exits non-zero with the reason):
    set_parameters shows in the next published frame and as changed_parameters on
    `rt/parameter_events`, an invalid value is refused with the validation's reason and changes
    nothing (set_parameters_atomically: all or none), an unknown name, a wrong type and a
-   request claiming 2^31 names get errors (or no reply) and the node keeps answering.
+   request claiming 2^31 names get errors (or no reply) and the node keeps answering;
+   describe_parameters gives the config's ranges (matching.graspability_threshold [0, 1],
+   grid.voxel_size from the smallest positive double, matching.tsv [0, 2^32 - 1], none for
+   matching.ground_threshold) and a set outside one is refused with a reason naming the
+   parameter and the range, nothing applied.
 
 Usage: cyclone_peer.py --gtd BIN --cloud FILE.pcd --preset NAME --work DIR
 """
@@ -524,15 +528,29 @@ def check_parameters(peer, node, gtd, preset, frame_id, xyz, ref_targets, timeou
     check([x.type for x in v] == [P_DOUBLE, P_INTEGER, P_STRING, 0]
           and v[0].double_value == 0.8 and v[1].integer_value == 120 and v[2].string_value == "gtd",
           f"get_parameters: {v}")
-    d = c.call("describe_parameters", node, ["preset", "grid.voxel_size"]).descriptors
-    check(len(d) == 2 and d[0].read_only and not d[1].read_only and d[1].type == P_DOUBLE
+    d = c.call("describe_parameters", node, ["preset", "grid.voxel_size", "matching.graspability_threshold",
+                                             "matching.tsv", "matching.ground_threshold"]).descriptors
+    check(len(d) == 5 and d[0].read_only and not d[1].read_only and d[1].type == P_DOUBLE
           and d[1].name == "grid.voxel_size" and d[1].description,
           f"describe_parameters: {d}")
+    # Ranges: what a config accepts, closed (an open `> 0` as the smallest positive double), step 0.
+    ranges = [([(r.from_value, r.to_value, r.step) for r in x.floating_point_range],
+               [(r.from_value, r.to_value, r.step) for r in x.integer_range]) for x in d]
+    check(ranges[0] == ([], []), f"describe_parameters: preset has a range: {ranges[0]}")
+    check(ranges[1] == ([(5e-324, sys.float_info.max, 0.0)], []) and "> 0" in d[1].additional_constraints,
+          f"describe_parameters: grid.voxel_size range {ranges[1]}, constraints {d[1].additional_constraints!r}")
+    check(ranges[2] == ([(0.0, 1.0, 0.0)], []),
+          f"describe_parameters: matching.graspability_threshold range {ranges[2]}")
+    check(ranges[3] == ([], [(0, 2**32 - 1, 0)]), f"describe_parameters: matching.tsv range {ranges[3]}")
+    check(ranges[4] == ([], []) and "finite" in d[4].additional_constraints,
+          f"describe_parameters: matching.ground_threshold (no bound) has {ranges[4]}")
     types = c.call("get_parameter_types", node, ["curvature.enabled", "orientation.up"]).types
     check(list(types) == [P_BOOL, 8], f"get_parameter_types: {list(types)}")
     log(f"list_parameters: {len(names.names)} names = `gtd config`'s keys; get_parameters / "
         f"get_parameter_types typed (threshold 0.8 double, tsv 120 integer); describe_parameters: "
-        f"preset read-only, grid.voxel_size double ({d[1].description!r})")
+        f"preset read-only, grid.voxel_size double ({d[1].description!r}); ranges: graspability_threshold "
+        f"[0, 1], voxel_size [5e-324, max double] ({d[1].additional_constraints!r}), tsv [0, 2^32 - 1], "
+        f"ground_threshold none")
 
     def set_(name, value):
         r = c.call("set_parameters", node, [Parameter(name, value)])
@@ -547,6 +565,17 @@ def check_parameters(peer, node, gtd, preset, frame_id, xyz, ref_targets, timeou
     check(not wrong.successful and "type" in wrong.reason, f"wrong type: {wrong}")
     ro = set_("preset", pvalue(P_STRING, string_value="scenario1"))
     check(not ro.successful and "read-only" in ro.reason, f"preset: {ro}")
+    # Outside a declared range: refused before anything is applied, the reason naming the
+    # parameter and the range (as rclcpp checks ranges).
+    high = set_("matching.graspability_threshold", pvalue(P_DOUBLE, double_value=1.5))
+    check(not high.successful and "matching.graspability_threshold" in high.reason and "[0, 1]" in high.reason,
+          f"graspability_threshold 1.5 (outside [0, 1]): {high}")
+    low = set_("matching.tsv", pvalue(P_INTEGER, integer_value=-1))
+    check(not low.successful and "matching.tsv" in low.reason and "[0, 4294967295]" in low.reason,
+          f"tsv -1 (outside [0, 4294967295]): {low}")
+    kept = c.call("get_parameters", node, ["matching.graspability_threshold", "matching.tsv"]).values
+    check((kept[0].double_value, kept[1].integer_value) == (0.8, 120),
+          f"after the sets outside the ranges: {kept}")
     # A request claiming 2^31 names in a few bytes (a type of that name with this layout, from a
     # participant of its own): no reply, and the node keeps running.
     hostile_dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
@@ -566,7 +595,8 @@ def check_parameters(peer, node, gtd, preset, frame_id, xyz, ref_targets, timeou
     check(still is not None and still.values[0].double_value == 0.01,
           f"after the refused sets grid.voxel_size is {still}")
     log(f"refused with reasons: voxel_size -0.01 ({bad.reason!r}); unknown ({unknown.reason!r}); "
-        f"wrong type ({wrong.reason!r}); preset read-only; a request claiming 2^31 names "
+        f"wrong type ({wrong.reason!r}); preset read-only; outside a range ({high.reason!r}; "
+        f"{low.reason!r}), nothing applied; a request claiming 2^31 names "
         f"unanswered; the node still answers")
 
     atomic = c.call("set_parameters_atomically", node,
