@@ -70,7 +70,7 @@ fn parse_ply(b: &[u8]) -> std::result::Result<(), String> {
 fn parse_depth_rig(b: &[u8]) -> std::result::Result<(), String> {
     let i = b.iter().position(|&c| c == 0).ok_or("no 0 byte")?;
     let text = std::str::from_utf8(&b[..i]).map_err(|e| e.to_string())?;
-    gtd_report::rig_file::parse_rig(text)?;
+    gtd_io::rig_file::parse_rig(text)?;
     gtd_io::read_depth_png(&b[i + 1..])
         .map(drop)
         .map_err(|e| e.to_string())
@@ -508,7 +508,7 @@ quaternion = [0.0, 0.0, 0.0, 2.0]
     )?;
     let ring = Rig::ring(camera, 3, std::f64::consts::FRAC_PI_6, 0.2)?;
     let normalized: Vec<u16> = (0..w * h).map(|i| (i * 1365) as u16).collect();
-    let text = gtd_report::rig_file::rig_to_toml(&ring);
+    let text = gtd_io::rig_file::rig_to_toml(&ring);
     write(
         dir,
         "ring3_normalized.bin",
@@ -524,7 +524,7 @@ quaternion = [0.0, 0.0, 0.0, 2.0]
         )?,
         pose: Pose::from_euler(0.1, -0.2, 0.3, DVec3::new(0.0, 0.0, 0.35)),
     }])?;
-    let text = gtd_report::rig_file::rig_to_toml(&small);
+    let text = gtd_io::rig_file::rig_to_toml(&small);
     let raw: Vec<u16> = (0..12).map(|i| 500 + 300 * i).collect();
     write(dir, "size_mismatch.bin", &rig_input(&text, 4, 3, &raw)?)?;
     // 4. Same one-camera rig with a matching 5 × 3 image.

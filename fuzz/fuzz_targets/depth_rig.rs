@@ -2,7 +2,7 @@
 //!
 //! Input layout: `<rig TOML> 0x00 <PNG bytes>` (split at the first 0 byte; without one the
 //! whole input is the rig and the PNG is empty). Rig text is parsed with
-//! `gtd_report::rig_file::parse_rig` (non-UTF-8 is decoded lossily), the PNG with
+//! `gtd_io::rig_file::parse_rig` (non-UTF-8 is decoded lossily), the PNG with
 //! `gtd_io::read_depth_png`; when both parse, the image is wrapped in a
 //! `gtd_camera::DepthImage` and back-projected with every camera of the rig whose size matches
 //! (then moved to the robot frame with the camera's pose, and merged when all cameras match).
@@ -18,7 +18,7 @@ fuzz_target!(|data: &[u8]| {
         None => (data, &data[data.len()..]),
     };
     let rig_text = String::from_utf8_lossy(rig_bytes);
-    let rig = gtd_report::rig_file::parse_rig(&rig_text);
+    let rig = gtd_io::rig_file::parse_rig(&rig_text);
     let png = gtd_io::read_depth_png(png_bytes);
     if let Ok((w, h, raw)) = &png {
         assert_eq!(

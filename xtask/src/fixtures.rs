@@ -17,8 +17,8 @@ use std::path::PathBuf;
 use flate2::read::GzDecoder;
 use flate2::write::GzEncoder;
 use gtd_pipeline::{Detection, Method, Pipeline};
-use gtd_report::shapes::{shape_summaries, ShapeSummary};
 use gtd_scene::Scene;
+use gtd_scene::{shape_summaries, ShapeSummary};
 use serde_json::{json, Value};
 
 use crate::workspace_root;
@@ -122,7 +122,17 @@ pub fn compute() -> Result<Vec<CaseResult>, String> {
         let d = detect(cloud, method)?;
         out.push(CaseResult {
             name,
-            summary: summary_json(name, input, &d, &shape_summaries(&scene, &d)),
+            summary: summary_json(
+                name,
+                input,
+                &d,
+                &shape_summaries(
+                    &scene,
+                    &d.pivots_input(),
+                    &d.convex_peaks_input(),
+                    &d.target_centroids_input(),
+                ),
+            ),
             map: quantize(&d),
         });
     }

@@ -19,7 +19,7 @@ pub fn load(
     limits: &gtd_io::ReadLimits,
 ) -> Result<(Rig, Vec<DepthImage>, Vec<PathBuf>), CliError> {
     let text = gtd_io::read_regular_text(rig_path).map_err(CliError::io)?;
-    let rig_file = crate::rig_file::parse_rig(&text).map_err(|e| CliError::file(rig_path, e))?;
+    let rig_file = gtd_io::rig_file::parse_rig(&text).map_err(|e| CliError::file(rig_path, e))?;
     let pixels: u64 = rig_file
         .rig
         .cameras

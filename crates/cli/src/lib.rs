@@ -17,7 +17,6 @@ pub mod node_cmd;
 pub mod presets_cmd;
 pub mod progress;
 pub mod render_cmd;
-pub mod rig_file;
 pub mod scenario;
 pub mod tiled;
 

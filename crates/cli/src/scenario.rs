@@ -18,7 +18,7 @@ pub const DEMO_DENSITY: f64 = 20_000.0;
 /// Seed of the demo's surface sampling.
 pub const DEMO_SEED: u64 = 1;
 
-pub use gtd_report::shapes::{format_table, shape_summaries, ShapeSummary};
+pub use gtd_scene::{format_table, shape_summaries, ShapeSummary};
 
 /// Arguments of `gtd demo`.
 #[derive(Debug, Args)]
@@ -83,7 +83,15 @@ pub fn run_demo(a: &DemoArgs) -> Result<(), CliError> {
         );
         print!(
             "{}",
-            format_table(&shape_summaries(&scene, &detection), threshold)
+            format_table(
+                &shape_summaries(
+                    &scene,
+                    &detection.pivots_input(),
+                    &detection.convex_peaks_input(),
+                    &detection.target_centroids_input(),
+                ),
+                threshold,
+            )
         );
         for w in written {
             println!("wrote {}", w.display());
@@ -275,7 +283,7 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<(), CliError> {
                     .map_err(|e| CliError::Input(format!("encoding depth PNG: {e}")))?;
                 set.add(format!("{}.png", cam.name), png);
             }
-            set.add("rig.toml", crate::rig_file::rig_to_toml(&rig).into_bytes());
+            set.add("rig.toml", gtd_io::rig_file::rig_to_toml(&rig).into_bytes());
             let merged =
                 gtd_merge::merge(&rig, &images).map_err(|e| CliError::Input(e.to_string()))?;
             set.add("merged_robot_frame.pcd", pcd_bytes(&merged)?);

@@ -12,6 +12,8 @@
 //!   8-bit RGB renders.
 //! - LAS 1.0–1.4 and LAZ input ([`read_las`], [`read_las_file`]): f64 coordinates through the
 //!   file's scale and offset.
+//! - Rig files ([`rig_file`]): the TOML description of a multi-camera depth rig, parsed into
+//!   a [`gtd_merge::Rig`] and written back bit-identically.
 //! - COPC (a LAZ 1.4 file with an octree index) read node by node ([`CopcFile`]: the octree
 //!   nodes whose cube meets a box, each node's LAZ chunk decoded on its own), and streamed
 //!   whole in file order ([`CopcStream`]); the tiled runs of gtd-tiles read each tile's
@@ -45,6 +47,7 @@ mod las;
 mod lzf;
 mod pcd;
 mod ply;
+pub mod rig_file;
 mod stream;
 
 use std::path::Path;

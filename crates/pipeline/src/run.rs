@@ -172,6 +172,37 @@ impl Detection {
     pub fn total_ms(&self) -> f64 {
         self.timings.iter().map(|t| t.ms).sum()
     }
+    /// Every pivot as (voxel centre in the input frame, G_P, flagged ground), in pivot order.
+    pub fn pivots_input(&self) -> Vec<(DVec3, f64, bool)> {
+        self.scores
+            .iter()
+            .zip(&self.ground)
+            .map(|(s, g)| {
+                (
+                    self.frame.to_input(self.grid.centre(s.index)),
+                    s.graspability,
+                    *g,
+                )
+            })
+            .collect()
+    }
+    /// The convex peaks of the curvature stage, input frame (none when it did not run).
+    pub fn convex_peaks_input(&self) -> Vec<DVec3> {
+        match &self.curvature {
+            Some(c) => self
+                .surface_cloud
+                .iter()
+                .zip(c)
+                .filter(|(_, k)| k.class == SurfaceClass::ConvexPeak)
+                .map(|(p, _)| self.frame.to_input(*p))
+                .collect(),
+            None => Vec::new(),
+        }
+    }
+    /// The targets' centroids, input frame, best target first.
+    pub fn target_centroids_input(&self) -> Vec<DVec3> {
+        self.targets.iter().map(|t| t.centroid_input).collect()
+    }
 }
 
 /// Where a cloud came from (the rig's is in the robot frame, z up).

@@ -52,10 +52,8 @@ pub mod output;
 pub mod pictures;
 mod precision;
 mod report;
-pub mod rig_file;
 #[cfg(feature = "ros")]
 pub mod ros;
-pub mod shapes;
 
 pub use error::ReportError;
 pub use load::load_map_dir;

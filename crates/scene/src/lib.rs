@@ -60,6 +60,7 @@ mod rng;
 mod sampling;
 mod scene;
 mod shapes;
+mod summary;
 
 pub use holds::{
     hold_fits_gripper, hold_scene, GripperScale, HoldCamera, HoldFeature, HoldGripper, HoldKind,
@@ -74,6 +75,7 @@ pub use rng::SplitMix64;
 pub use sampling::MAX_SAMPLE_POINTS;
 pub use scene::{HitTarget, Scene, SceneObject};
 pub use shapes::{Cone, Cuboid, Ground, HalfCapsule, Hemisphere, Shape};
+pub use summary::{format_table, shape_summaries, ShapeSummary};
 
 use gtd_camera::CameraError;
 use thiserror::Error;

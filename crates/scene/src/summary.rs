@@ -1,11 +1,13 @@
-//! Per-shape summary of a detection on a synthetic scene (thesis Sec. 4.2.1): shared by
-//! `gtd demo` and the golden fixtures.
+//! Per-shape summary of a detection on a synthetic scene (thesis Sec. 4.2.1): what the
+//! detector made of each object, for `gtd demo`'s table and the golden fixtures. The detection
+//! comes in as plain values (this crate does not know the pipeline): its pivots, convex peaks
+//! and target centroids, in the scene's world frame.
 
 use std::fmt::Write as _;
 
 use glam::DVec3;
-use gtd_pipeline::Detection;
-use gtd_scene::Scene;
+
+use crate::Scene;
 
 /// What the detector made of one shape of a synthetic scene.
 #[derive(Debug, Clone, PartialEq)]
@@ -45,25 +47,30 @@ impl ShapeSummary {
     }
 }
 
-/// Summarises the detection per object of `scene` (the input frame must be the scene's world
-/// frame). A pivot belongs to an object when its x-y lies in the object's footprint box.
-pub fn shape_summaries(scene: &Scene, d: &Detection) -> Vec<ShapeSummary> {
-    let pivots: Vec<(DVec3, f64, bool)> = d
-        .scores
-        .iter()
-        .zip(&d.ground)
-        .map(|(s, g)| (d.frame.to_input(d.grid.centre(s.index)), s.graspability, *g))
-        .collect();
-    let peaks: Vec<DVec3> = match &d.curvature {
-        Some(c) => d
-            .surface_cloud
-            .iter()
-            .zip(c)
-            .filter(|(_, k)| k.class == gtd_convex::SurfaceClass::ConvexPeak)
-            .map(|(p, _)| d.frame.to_input(*p))
-            .collect(),
-        None => Vec::new(),
-    };
+/// Summarises a detection per object of `scene`: its `pivots` as (voxel centre, G_P, flagged
+/// ground), its convex `peaks` and its targets' centroids, all in the scene's world frame (as
+/// `gtd_pipeline::Detection::pivots_input`, `convex_peaks_input` and `target_centroids_input`
+/// give them). A pivot
+/// belongs to an object when its x-y lies in the object's footprint box.
+///
+/// ```
+/// use glam::DVec3;
+/// use gtd_scene::{shape_summaries, Scene};
+///
+/// let scene = Scene::primitives();
+/// let first = &scene.objects()[0];
+/// let (lo, hi) = first.shape.bounds();
+/// let top = DVec3::new((lo.x + hi.x) / 2.0, (lo.y + hi.y) / 2.0, hi.z);
+/// let rows = shape_summaries(&scene, &[(top, 0.9, false)], &[], &[]);
+/// assert_eq!(rows[0].graspable_voxels, 1);
+/// assert_eq!(rows[0].verdict(0.8), "graspable");
+/// ```
+pub fn shape_summaries(
+    scene: &Scene,
+    pivots: &[(DVec3, f64, bool)],
+    peaks: &[DVec3],
+    target_centroids: &[DVec3],
+) -> Vec<ShapeSummary> {
     scene
         .objects()
         .iter()
@@ -72,7 +79,7 @@ pub fn shape_summaries(scene: &Scene, d: &Detection) -> Vec<ShapeSummary> {
             let inside = |p: DVec3| p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y;
             let mut best = (0.0f64, DVec3::ZERO);
             let (mut graspable, mut voxels) = (0, 0);
-            for &(p, gp, ground) in &pivots {
+            for &(p, gp, ground) in pivots {
                 if ground || !inside(p) {
                     continue;
                 }
@@ -95,11 +102,7 @@ pub fn shape_summaries(scene: &Scene, d: &Detection) -> Vec<ShapeSummary> {
                 graspable_voxels: graspable,
                 voxels,
                 peaks: peaks.iter().filter(|p| inside(**p)).count(),
-                targets: d
-                    .targets
-                    .iter()
-                    .filter(|t| inside(t.centroid_input))
-                    .count(),
+                targets: target_centroids.iter().filter(|c| inside(**c)).count(),
             }
         })
         .collect()

@@ -1,3 +1,0 @@
-//! Rig files: moved to [`gtd_report::rig_file`] (re-exported here).
-
-pub use gtd_report::rig_file::*;
