@@ -6,6 +6,7 @@ use std::path::{Component, Path, PathBuf};
 
 use serde::Deserialize;
 
+use crate::bag_message::{check_regular_file, io_err, BagMessage, Flow, TimeRange, TopicInfo};
 use crate::RosError;
 
 /// How a bag file stores its messages.
@@ -15,55 +16,6 @@ pub enum Storage {
     Mcap,
     /// SQLite 3 (`rosbag2_storage_default_plugins`, the default up to Humble).
     Sqlite,
-}
-
-/// A topic of a bag.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct TopicInfo {
-    /// Topic name (`/points`).
-    pub name: String,
-    /// Message type (`sensor_msgs/msg/PointCloud2`).
-    pub type_name: String,
-    /// Messages on the topic over all files.
-    pub message_count: u64,
-}
-
-/// One serialized message of a bag.
-#[derive(Debug, Clone, Copy)]
-pub struct BagMessage<'a> {
-    /// Its topic.
-    pub topic: &'a str,
-    /// 0-based index among the messages of the topic, in bag order (counting every message,
-    /// also those a time range or `every` skips).
-    pub index: u64,
-    /// Receive (log) time, nanoseconds since the epoch.
-    pub log_time_ns: u64,
-    /// The CDR payload.
-    pub data: &'a [u8],
-}
-
-/// A time window on the log times, nanoseconds since the epoch, both ends inclusive.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct TimeRange {
-    /// Messages before this are skipped.
-    pub start_ns: Option<u64>,
-    /// Messages after this are skipped.
-    pub end_ns: Option<u64>,
-}
-
-impl TimeRange {
-    fn contains(&self, t: u64) -> bool {
-        !matches!(self.start_ns, Some(s) if t < s) && !matches!(self.end_ns, Some(e) if t > e)
-    }
-}
-
-/// What a visitor wants after a message.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Flow {
-    /// Go on with the next message.
-    Continue,
-    /// Stop reading.
-    Stop,
 }
 
 /// An opened bag: its files, topics and time span. Messages are read with
@@ -93,50 +45,6 @@ struct BagInfo {
 
 /// Largest `metadata.yaml` read (a real one is a few KB).
 pub const MAX_METADATA_BYTES: u64 = 16 << 20;
-
-fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RosError + '_ {
-    move |source| RosError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
-}
-
-/// Refuses a path that is not a regular file (a FIFO would block the reader forever, a device
-/// such as `/dev/zero` would never end), before it is opened.
-pub(crate) fn check_regular_file(path: &Path) -> Result<(), RosError> {
-    let meta = std::fs::metadata(path).map_err(io_err(path))?;
-    if meta.is_file() {
-        return Ok(());
-    }
-    let t = meta.file_type();
-    let kind = if t.is_dir() {
-        "directory"
-    } else {
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::FileTypeExt;
-            if t.is_fifo() {
-                "FIFO"
-            } else if t.is_char_device() {
-                "character device"
-            } else if t.is_block_device() {
-                "block device"
-            } else if t.is_socket() {
-                "socket"
-            } else {
-                "not a file"
-            }
-        }
-        #[cfg(not(unix))]
-        {
-            "not a file"
-        }
-    };
-    Err(RosError::NotRegularFile {
-        path: path.to_path_buf(),
-        kind: kind.into(),
-    })
-}
 
 fn storage_of(path: &Path) -> Option<Storage> {
     match path
@@ -357,8 +265,4 @@ impl Bag {
         }
         Ok(())
     }
-}
-
-pub(crate) fn in_range(range: &TimeRange, t: u64) -> bool {
-    range.contains(t)
 }

@@ -56,6 +56,7 @@
 #![forbid(unsafe_code)]
 
 mod bag;
+mod bag_message;
 mod cloud;
 mod error;
 mod markers;
@@ -65,7 +66,8 @@ pub mod msg;
 mod sqlite;
 mod writer;
 
-pub use bag::{is_bag, Bag, BagMessage, Flow, Storage, TimeRange, TopicInfo, MAX_METADATA_BYTES};
+pub use bag::{is_bag, Bag, Storage, MAX_METADATA_BYTES};
+pub use bag_message::{BagMessage, Flow, TimeRange, TopicInfo};
 pub use cloud::{
     curvature_cloud, decode_points, decode_points_within, float32_field, graspability_cloud,
     CurvaturePoint, DecodedCloud, GraspabilityPoint,

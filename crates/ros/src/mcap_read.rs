@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use crate::bag::{in_range, BagMessage, Flow, TimeRange, TopicInfo};
+use crate::bag_message::{in_range, BagMessage, Flow, TimeRange, TopicInfo};
 use crate::{mcap_check, RosError};
 
 fn mcap_err(path: &Path, context: Option<String>, e: impl std::fmt::Display) -> RosError {
@@ -37,7 +37,7 @@ pub fn parser_panic_is_handled() -> bool {
 }
 
 fn read(path: &Path) -> Result<Vec<u8>, RosError> {
-    crate::bag::check_regular_file(path)?;
+    crate::bag_message::check_regular_file(path)?;
     std::fs::read(path).map_err(|source| RosError::Io {
         path: path.to_path_buf(),
         source,

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use rusqlite::{Connection, OpenFlags};
 
-use crate::bag::{in_range, BagMessage, Flow, TimeRange, TopicInfo};
+use crate::bag_message::{in_range, BagMessage, Flow, TimeRange, TopicInfo};
 use crate::RosError;
 
 fn sql_err(path: &Path) -> impl Fn(rusqlite::Error) -> RosError + '_ {
@@ -16,7 +16,7 @@ fn sql_err(path: &Path) -> impl Fn(rusqlite::Error) -> RosError + '_ {
 }
 
 fn open(path: &Path) -> Result<Connection, RosError> {
-    crate::bag::check_regular_file(path)?;
+    crate::bag_message::check_regular_file(path)?;
     Connection::open_with_flags(
         path,
         OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
