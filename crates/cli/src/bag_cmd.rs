@@ -19,7 +19,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use clap::{Args, ValueEnum};
+use crate::detect_args::DistroArg;
 use gtd_pipeline::Pipeline;
 use gtd_report::ros::write_messages;
 use gtd_report::{CommitMode, MapData, OutputDir, OutputSet, RunInfo};
@@ -28,72 +28,8 @@ use gtd_ros::{Bag, Flow, McapWriter, RosDistro, RosError, TimeRange};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
 
-use crate::detect::DetectArgs;
+use crate::detect_args::DetectArgs;
 use crate::CliError;
-
-/// ROS 2 distribution on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
-pub enum DistroArg {
-    /// Humble Hawksbill.
-    Humble,
-    /// Jazzy Jalisco.
-    #[default]
-    Jazzy,
-}
-
-/// The options of `gtd detect` that apply to a bag input.
-#[derive(Debug, Args, Default)]
-#[command(
-    next_help_heading = "ROS 2 bag input (BAG: a folder with metadata.yaml, a .mcap or a .db3)"
-)]
-pub struct BagArgs {
-    /// PointCloud2 topic to read; omitted: the bag's only PointCloud2 topic.
-    #[arg(long, value_name = "TOPIC")]
-    pub topic: Option<String>,
-    /// Detect every N-th message of the topic (after --start/--end).
-    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
-    pub every: u64,
-    /// Skip messages logged earlier than T seconds after the bag's first message.
-    #[arg(long, value_name = "T")]
-    pub start: Option<f64>,
-    /// Skip messages logged later than T seconds after the bag's first message.
-    #[arg(long, value_name = "T")]
-    pub end: Option<f64>,
-    /// Write the results as ROS 2 messages into this MCAP file.
-    #[arg(long, value_name = "OUT.mcap")]
-    pub mcap_out: Option<PathBuf>,
-    /// Also write the usual map files (graspability_map.ply, …, and with --png / --html the
-    /// pictures) of the last message into DIR.
-    #[arg(long)]
-    pub maps: bool,
-    /// Also publish the curvature map on /gtd/curvature_map.
-    #[arg(long)]
-    pub curvature_topic: bool,
-    /// ROS 2 distribution whose message definitions the output schemas follow.
-    #[arg(long, value_enum, default_value = "jazzy")]
-    pub ros_distro: DistroArg,
-}
-
-impl BagArgs {
-    /// Refuses bag options given with an input that is not a bag.
-    pub fn check_unused(&self) -> Result<(), CliError> {
-        let given = [
-            ("--topic", self.topic.is_some()),
-            ("--every", self.every != 1),
-            ("--start", self.start.is_some()),
-            ("--end", self.end.is_some()),
-            ("--mcap-out", self.mcap_out.is_some()),
-            ("--maps", self.maps),
-            ("--curvature-topic", self.curvature_topic),
-        ];
-        match given.iter().find(|(_, set)| *set) {
-            Some((flag, _)) => Err(CliError::Usage(format!(
-                "{flag} needs a ROS 2 bag input (a folder with metadata.yaml, a .mcap or a .db3 file)"
-            ))),
-            None => Ok(()),
-        }
-    }
-}
 
 fn ros_err(e: RosError) -> CliError {
     CliError::Input(e.to_string())
@@ -226,7 +162,7 @@ pub fn run(a: &DetectArgs, path: &Path) -> Result<(), CliError> {
             "--png, --html and --export-voxels belong to the map files of a bag's last message: add --maps".into(),
         ));
     }
-    let (pipeline, sources): (Pipeline, _) = crate::detect::build_pipeline(a)?;
+    let (pipeline, sources): (Pipeline, _) = crate::detect_args::build_pipeline(a)?;
     let threshold = pipeline.config().matching.graspability_threshold;
     let voxel_size = pipeline.config().grid.voxel_size;
     let bag = Bag::open(path)?;
@@ -245,7 +181,7 @@ pub fn run(a: &DetectArgs, path: &Path) -> Result<(), CliError> {
     // The bag's files and the config / mask files are the inputs no output may overwrite.
     let mut inputs: Vec<PathBuf> = bag.files().iter().map(|(f, _)| f.clone()).collect();
     inputs.extend(
-        crate::detect::input_files(a)
+        crate::detect_args::input_files(a)
             .into_iter()
             .filter(|p| p.as_path() != path),
     );
@@ -312,7 +248,7 @@ pub fn run(a: &DetectArgs, path: &Path) -> Result<(), CliError> {
             .run(&cloud.points)
             .map_err(|e| CliError::Input(format!("{}: {what}: {e}", path.display())))?;
         let mut warnings = Vec::new();
-        if let Some(w) = crate::detect::frame_warning(&d) {
+        if let Some(w) = gtd_report::frame_warning(&d) {
             if !a.quiet {
                 bar.suspend(|| eprintln!("warning: {what}: {w}"));
             }

@@ -9,6 +9,7 @@
 pub mod bag_cmd;
 pub mod depth_input;
 pub mod detect;
+pub mod detect_args;
 pub mod error;
 pub mod eval_cmd;
 pub mod mask_cmd;
@@ -39,7 +40,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Detect graspable points and targets in a point cloud (.pcd, .ply, .las, .laz) or a ROS 2 bag.
-    Detect(Box<detect::DetectArgs>),
+    Detect(Box<detect_args::DetectArgs>),
     /// Print the gripper mask for a gripper and voxel size.
     Mask(mask_cmd::MaskArgs),
     /// Evaluate a graspability map (or a score table) against field-test labels: ROC, AUC, accuracy.

@@ -55,7 +55,7 @@ pub struct NodeArgs {
     pub params_file: Option<PathBuf>,
     /// ROS 2 distribution of the peers: the `ros_discovery_info` layout (`ros2 node list`).
     #[arg(long, value_enum, default_value = "jazzy")]
-    pub ros_distro: crate::bag_cmd::DistroArg,
+    pub ros_distro: crate::detect_args::DistroArg,
     /// No per-frame log lines (drops, errors and diagnostics are still logged).
     #[arg(short, long)]
     pub quiet: bool,
@@ -63,7 +63,7 @@ pub struct NodeArgs {
 
 /// The config of `gtd node`: preset, then config file, then options (as `gtd detect`).
 pub fn node_config(a: &NodeArgs) -> Result<Config, CliError> {
-    let mut c = crate::detect::base_config(a.config.as_deref(), a.preset.as_deref())?;
+    let mut c = crate::detect_args::base_config(a.config.as_deref(), a.preset.as_deref())?;
     if let Some(m) = a.method {
         c.method = m;
     }
@@ -105,8 +105,8 @@ pub fn run(a: &NodeArgs) -> Result<(), CliError> {
     let pipeline = node_pipeline(a)?;
     let domain = std::env::var("ROS_DOMAIN_ID").ok();
     let distro = match a.ros_distro {
-        crate::bag_cmd::DistroArg::Humble => gtd_ros::RosDistro::Humble,
-        crate::bag_cmd::DistroArg::Jazzy => gtd_ros::RosDistro::Jazzy,
+        crate::detect_args::DistroArg::Humble => gtd_ros::RosDistro::Humble,
+        crate::detect_args::DistroArg::Jazzy => gtd_ros::RosDistro::Jazzy,
     };
     let options = NodeOptions {
         name: a.name.clone(),
