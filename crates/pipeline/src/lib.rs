@@ -46,11 +46,17 @@ pub use config_doc::CONFIG_KEYS;
 pub use config_range::{
     key_constraint, key_range, KeyConstraint, KeyRange, CONFIG_CONSTRAINTS, POSITIVE,
 };
+/// The stage crates' types a [`Detection`] and a [`TileResult`] are made of, re-exported so
+/// that their users (the tiles codec, a caller archiving results) name them through the
+/// pipeline's API without depending on the stage crates.
+pub use gtd_convex::{PointCurvature, SurfaceClass};
 pub use gtd_grasp::{GraspFit, GraspPose, GraspScore};
 /// The stage crates' own choice types used by [`Config`], re-exported so that callers can set
 /// them without depending on the stage crates.
 pub use gtd_mask::MaskModel;
+pub use gtd_matcher::PivotScore;
 pub use gtd_plane::OrientationMode;
+pub use gtd_plane::{AxisRule, FrameDiagnostics, OrientationRule, Plane, TerrainFrame};
 pub use run::{Detection, Pipeline, StageTime, TargetPose, TargetReport, NOT_EVALUATED};
 pub use tiles::{ExtentAccumulator, FrameSample, MapContext, Tile, TilePlan, TileResult};
 

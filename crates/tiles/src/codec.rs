@@ -8,12 +8,12 @@
 //! computed, bit for bit.
 
 use glam::{DMat3, DVec3};
-use gtd_convex::{PointCurvature, SurfaceClass};
-use gtd_grasp::{GraspFit, GraspPose, GraspScore};
-use gtd_matcher::PivotScore;
 use gtd_pipeline::tiles::{TilePivot, TilePoint};
-use gtd_pipeline::{Config, MapContext, StageTime, Tile, TileResult};
-use gtd_plane::{AxisRule, FrameDiagnostics, OrientationRule, Plane, TerrainFrame};
+use gtd_pipeline::{
+    AxisRule, Config, FrameDiagnostics, GraspFit, GraspPose, GraspScore, MapContext,
+    OrientationRule, PivotScore, Plane, PointCurvature, StageTime, SurfaceClass, TerrainFrame,
+    Tile, TileResult,
+};
 
 use crate::TilesError;
 

@@ -54,7 +54,7 @@ pub fn stream_context(
 pub(crate) fn context_passes<S: PointSource + ?Sized>(
     pipeline: &Pipeline,
     source: &mut S,
-    on_extent: &mut dyn FnMut(&S, &gtd_plane::TerrainFrame, &[DVec3]),
+    on_extent: &mut dyn FnMut(&S, &gtd_pipeline::TerrainFrame, &[DVec3]),
 ) -> Result<(MapContext, [u8; 16]), TilesError> {
     let mut chunk = Vec::with_capacity(CHUNK_POINTS);
     let mut sample = FrameSample::new(FrameSample::DEFAULT_LEAF);
