@@ -26,19 +26,48 @@ pub const NOT_EVALUATED: PointCurvature = PointCurvature {
     neighbors: 0,
 };
 
-/// Method `gtd`: the surface scorer's geometry from the config's gripper, with the ring width
-/// set by the voxel size (the downsampled cloud's spacing); `None` in method `thesis`.
-fn grasp_params(config: &Config) -> Result<Option<GraspParams>, PipelineError> {
-    if config.method != Method::Gtd {
-        return Ok(None);
-    }
-    let gripper = config.validated_gripper()?;
-    GraspParams::from_gripper(&gripper, config.grid.voxel_size)
-        .map(Some)
-        .map_err(|e| PipelineError::Parameter {
-            name: "gripper".into(),
-            why: e.to_string(),
+/// What [`Pipeline::new`] resolves once from a config, so that no run resolves it again: the
+/// validated gripper, the surface scorer's geometry, the ground clearance and the curvature
+/// radius in effect.
+#[derive(Debug, Clone)]
+pub(crate) struct Plan {
+    /// The validated gripper geometry.
+    pub(crate) gripper: gtd_mask::GripperParams,
+    /// Method `gtd`: the surface scorer's gripper geometry, with the ring width set by the voxel
+    /// size (the downsampled cloud's spacing); `None` in method `thesis`.
+    pub(crate) grasp: Option<GraspParams>,
+    /// The ground clearance in effect \[m\] ([`Config::ground_clearance`]).
+    pub(crate) ground_clearance: f64,
+    /// The curvature neighbourhood radius in effect \[m\] ([`Config::curvature_radius`]).
+    pub(crate) curvature_radius: f64,
+}
+
+impl Plan {
+    /// Resolves `config` (validated: [`Config::validated_gripper`] once).
+    fn new(config: &Config) -> Result<Self, PipelineError> {
+        let gripper = config.validated_gripper()?;
+        let grasp = match config.method {
+            Method::Thesis => None,
+            Method::Gtd => Some(
+                GraspParams::from_gripper(&gripper, config.grid.voxel_size).map_err(|e| {
+                    PipelineError::Parameter {
+                        name: "gripper".into(),
+                        why: e.to_string(),
+                    }
+                })?,
+            ),
+        };
+        Ok(Self {
+            gripper,
+            grasp,
+            // As Config::ground_clearance, from the gripper validated above.
+            ground_clearance: config
+                .ground
+                .clearance
+                .unwrap_or(gripper.grasp_height / 3000.0),
+            curvature_radius: config.curvature_radius(),
         })
+    }
 }
 
 /// What the interpolation stage made: the surface, its grid spacing and (method `gtd`) the gap
@@ -277,10 +306,8 @@ impl<'a> FrameInput<'a> {
 pub struct Pipeline {
     pub(crate) config: Config,
     pub(crate) mask: GripperMask,
-    /// The validated gripper geometry.
-    gripper: gtd_mask::GripperParams,
-    /// Method `gtd`: the surface scorer's gripper geometry.
-    pub(crate) grasp: Option<GraspParams>,
+    /// What the config resolves to, once.
+    pub(crate) plan: Plan,
 }
 
 /// Method `gtd`: how far below a target's best G_P a member may score and still be chosen as
@@ -315,7 +342,8 @@ impl Pipeline {
     /// # Errors
     /// [`PipelineError::Parameter`] for any invalid parameter.
     pub fn new(config: Config) -> Result<Self, PipelineError> {
-        let params = config.validated_gripper()?;
+        let plan = Plan::new(&config)?;
+        let params = plan.gripper;
         let model = config.gripper.model;
         let h_add = config.gripper.h_add;
         let mask =
@@ -332,13 +360,7 @@ impl Pipeline {
                     why: e.to_string(),
                 }
             })?;
-        let grasp = grasp_params(&config)?;
-        Ok(Self {
-            config,
-            mask,
-            gripper: params,
-            grasp,
-        })
+        Ok(Self { config, mask, plan })
     }
 
     /// A pipeline with a mask given directly (e.g. loaded from a voxel list); its `h_add` is
@@ -347,7 +369,7 @@ impl Pipeline {
     /// # Errors
     /// [`PipelineError::Parameter`] for any invalid parameter.
     pub fn with_mask(config: Config, mask: GripperMask) -> Result<Self, PipelineError> {
-        let gripper = config.validated_gripper()?;
+        let plan = Plan::new(&config)?;
         let h_add = config.gripper.h_add;
         let cs = config.grid.voxel_size;
         if let Some(made_for) = mask.voxel_size() {
@@ -358,12 +380,10 @@ impl Pipeline {
                 });
             }
         }
-        let grasp = grasp_params(&config)?;
         Ok(Self {
             mask: mask.with_h_add(h_add).with_voxel_size(cs),
             config,
-            gripper,
-            grasp,
+            plan,
         })
     }
 
@@ -473,7 +493,8 @@ impl Pipeline {
                     scope.spawn(|_| {
                         beside = (
                             Some(self.ground_surface(&terrain_cloud)),
-                            self.grasp
+                            self.plan
+                                .grasp
                                 .map(|params| GraspScorer::new(&terrain_cloud, params)),
                         );
                     });
@@ -507,7 +528,7 @@ impl Pipeline {
             ),
             Some(surface) => {
                 let surface = surface?;
-                let clearance = c.ground_clearance()?;
+                let clearance = self.plan.ground_clearance;
                 let flags = scores
                     .iter()
                     .map(|s| surface.height_above(grid.centre(s.index)) <= clearance)
@@ -725,7 +746,7 @@ impl Pipeline {
         let c = &self.config;
         let cs = c.grid.voxel_size;
         let params = CurvatureParams {
-            radius: c.curvature_radius(),
+            radius: self.plan.curvature_radius,
             min_neighbors: c.curvature.min_neighbors,
             k_min: c.curvature.k_min,
         };
@@ -746,7 +767,7 @@ impl Pipeline {
             // Method `gtd`: the ground is flagged and never holds a target; its points are not
             // evaluated (on a rock field most of the surface).
             (CurvatureScope::All, Some(ground)) => {
-                let clearance = c.ground_clearance()?;
+                let clearance = self.plan.ground_clearance;
                 let above: Vec<usize> = d
                     .surface_cloud
                     .iter()
@@ -802,7 +823,7 @@ impl Pipeline {
                 .filter(|&i| gp[i] >= threshold && !excluded[i])
                 .collect(),
         };
-        let palm_m = self.gripper.palm_diameter / 1000.0;
+        let palm_m = self.plan.gripper.palm_diameter / 1000.0;
         let tolerance = c.curvature.cluster_tolerance.unwrap_or(palm_m);
         let mut clusters = gtd_convex::cluster_targets(&pivots, &gp, &candidates, tolerance)
             .map_err(stage_failed("targets"))?;

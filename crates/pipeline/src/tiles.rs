@@ -334,7 +334,7 @@ impl Pipeline {
         let c = &self.config;
         let cs = c.grid.voxel_size;
         let mut halo = (self.mask.half() as f64 + 1.0) * cs;
-        if let Some(g) = &self.grasp {
+        if let Some(g) = &self.plan.grasp {
             // + the palm radius: the spread over the palm reads pivots that far.
             halo = halo.max(g.normal_radius + g.query_radius() + g.palm_radius + cs);
         }
@@ -345,7 +345,7 @@ impl Pipeline {
         }
         if c.curvature.enabled {
             let distance = c.curvature.peak_distance.unwrap_or(1.5 * cs);
-            halo = halo.max(c.curvature_radius() + distance + cs);
+            halo = halo.max(self.plan.curvature_radius + distance + cs);
         }
         halo
     }
@@ -692,13 +692,13 @@ impl Pipeline {
             [cell_hi(hi[0]), cell_hi(hi[1])],
         )
         .map_err(stage_failed("ground"))?;
-        let clearance = c.ground_clearance()?;
+        let clearance = self.plan.ground_clearance;
         let ground: Vec<bool> = scores
             .iter()
             .map(|s| surface.height_above(grid.centre(s.index)) <= clearance)
             .collect();
         clock.lap("ground");
-        let grasp = match self.grasp {
+        let grasp = match self.plan.grasp {
             Some(params) => {
                 let scorer = GraspScorer::new(&terrain, params).map_err(stage_failed("grasp"))?;
                 let pivots: Vec<DVec3> = scores.iter().map(|s| grid.centre(s.index)).collect();
