@@ -28,7 +28,7 @@ pub const CASES: [(&str, &str); 9] = [
 ];
 
 /// The speed goals of issue 28 ("Speed per core"): case, threads, goal for the median
-/// end-to-end time [ms], peak RSS ceiling [MB] ("peak RSS does not grow": the case's peak at
+/// end-to-end time \[ms\], peak RSS ceiling \[MB\] ("peak RSS does not grow": the case's peak at
 /// that thread count on 2026-12-25, this machine kind, plus 5 %), and what the goal stands for.
 pub const GOALS: [(&str, usize, f64, f64, &str); 5] = [
     (
