@@ -281,6 +281,18 @@ impl GraspScorer {
         let major = decomposition.vectors[2];
         let plane_rms = eig[0].max(0.0).sqrt();
         let near = std::mem::take(&mut scratch.near);
+        // The palm heights of both axes from one pass over the normal's points (the straight
+        // approach is scored for most pivots: few reach G_P 0.9 along the normal); the same
+        // figures, bit for bit, as one pass per axis.
+        let up_differs = normal.dot(self.up) < 1.0 - 1e-12;
+        let origin_of = |axis: DVec3| pivot - (pivot - centroid).dot(axis) * axis;
+        let (origin_n, origin_u) = (origin_of(normal), origin_of(self.up));
+        let [heights_n, heights_u] = if up_differs {
+            self.palm_heights(&near, [(origin_n, normal), (origin_u, self.up)])
+        } else {
+            let [h] = self.palm_heights(&near, [(origin_n, normal)]);
+            [h, h]
+        };
         // 2. Two approach axes (docs/METHOD.md, "Approach axes"): the gripper-scale surface
         //    normal, and the terrain's up (the wall or floor the feature stands on). The first
         //    follows a feature's own surface; on a small hold seen from one side the visible
@@ -290,10 +302,10 @@ impl GraspScorer {
         //    under rigid motions of the cloud.
         let along_normal = self.score_axis(
             pivot,
-            centroid,
+            origin_n,
+            heights_n,
             normal,
             plane_rms,
-            &near,
             Some(major),
             Closure::AllAround,
             scratch,
@@ -301,13 +313,13 @@ impl GraspScorer {
         );
         // The straight approach can win only by more than AXIS_MARGIN, and no G_P exceeds 1.
         let up_can_win = along_normal.graspability + AXIS_MARGIN < 1.0;
-        let best = if up_can_win && normal.dot(self.up) < 1.0 - 1e-12 {
+        let best = if up_can_win && up_differs {
             let along_up = self.score_axis(
                 pivot,
-                centroid,
+                origin_u,
+                heights_u,
                 self.up,
                 plane_rms,
-                &near,
                 Some(major),
                 Closure::OpposingPair,
                 scratch,
@@ -325,16 +337,51 @@ impl GraspScorer {
         best
     }
 
-    /// Scores the pivot with the approach axis `normal` (unit, sky side) through the plane of
-    /// `centroid`: the height profile, the three terms and the opposing-pair rule.
+    /// The palm heights of each approach axis `(origin, axis)` over the normal's points `near`:
+    /// the highest height along the axis within Ø_P/4 of it (the palm's seat) and the highest
+    /// within R_os of it and the query radius of the origin (a lower bound of the clearance).
+    /// One pass for all axes; `-inf` where no point qualifies.
+    fn palm_heights<const N: usize>(
+        &self,
+        near: &[DVec3],
+        axes: [(DVec3, DVec3); N],
+    ) -> [PalmHeights; N] {
+        let p = &self.params;
+        let core_radius = p.palm_radius / 2.0;
+        let core2 = core_radius * core_radius;
+        let open2 = p.open_radius * p.open_radius;
+        let query2 = p.query_radius() * p.query_radius();
+        let mut out = [PalmHeights {
+            core: f64::NEG_INFINITY,
+            rise: f64::NEG_INFINITY,
+        }; N];
+        for q in near {
+            for ((origin, axis), o) in axes.iter().zip(out.iter_mut()) {
+                let v = *q - *origin;
+                let h = v.dot(*axis);
+                let r2 = (v - h * *axis).length_squared();
+                if r2 <= core2 {
+                    o.core = o.core.max(h);
+                }
+                if r2 <= open2 && v.length_squared() <= query2 {
+                    o.rise = o.rise.max(h);
+                }
+            }
+        }
+        out
+    }
+
+    /// Scores the pivot with the approach axis `normal` (unit, sky side) through `origin` (the
+    /// pivot projected onto the plane of the normal's centroid), given the axis's
+    /// [`PalmHeights`]: the height profile, the three terms and the opposing-pair rule.
     #[allow(clippy::too_many_arguments)]
     fn score_axis(
         &self,
         pivot: DVec3,
-        centroid: DVec3,
+        origin: DVec3,
+        heights: PalmHeights,
         normal: DVec3,
         plane_rms: f64,
-        near: &[DVec3],
         reference: Option<DVec3>,
         closure: Closure,
         scratch: &mut Scratch,
@@ -349,7 +396,6 @@ impl GraspScorer {
             chosen,
             ..
         } = scratch;
-        let origin = pivot - (pivot - centroid).dot(normal) * normal;
         // The sectors' reference direction: the terrain's x axis projected (the surface-normal
         // approach, as the pose's x axis), or the neighbourhood's major axis for the straight
         // approach, whose opposing pairs must not depend on how the input is turned about its
@@ -373,21 +419,8 @@ impl GraspScorer {
         //    The same points bound the clearance from below (those of them that the profile
         //    below gathers too: within R_os of the axis and the query radius of the origin).
         let core_radius = p.palm_radius / 2.0;
-        let core2 = core_radius * core_radius;
         let open2 = p.open_radius * p.open_radius;
-        let query2 = p.query_radius() * p.query_radius();
-        let (mut core, mut rise) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
-        for q in near.iter() {
-            let v = *q - origin;
-            let h = v.dot(normal);
-            let r2 = (v - h * normal).length_squared();
-            if r2 <= core2 {
-                core = core.max(h);
-            }
-            if r2 <= open2 && v.length_squared() <= query2 {
-                rise = rise.max(h);
-            }
-        }
+        let PalmHeights { core, rise } = heights;
         let h0 = if core.is_finite() { core } else { 0.0 };
         // The grasp a pivot scores is the one seated on it: a pivot more than Ø_P/4 below the
         // palm (on the side wall under a hold's top, which the top's own voxels score) is not
@@ -727,6 +760,15 @@ fn diamond_direction(d: f64) -> (f64, f64) {
         2 => (f - 1.0, -f),
         _ => (f, f - 1.0),
     }
+}
+
+/// The palm heights of one approach axis ([`GraspScorer::palm_heights`]).
+#[derive(Debug, Clone, Copy)]
+struct PalmHeights {
+    /// Highest height along the axis within Ø_P/4 of it.
+    core: f64,
+    /// Highest height within R_os of the axis and the query radius of the origin.
+    rise: f64,
 }
 
 /// How the sectors' terms combine into G_P (docs/METHOD.md, "Closure").
