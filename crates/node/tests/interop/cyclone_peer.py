@@ -8,7 +8,8 @@ publishes. Checks (each failure exits non-zero with the reason):
 
 1. the graspability values received equal those of `gtd detect` on the same file (same
    multiset), the targets are as many as in its targets.json;
-2. every output carries the input's stamp and frame_id; markers, poses and TF arrive;
+2. every output carries the input's stamp and frame_id; markers, poses (targets.json's grasp
+   poses) and TF arrive;
 3. a malformed message (point_step too small for its fields) is logged with its field and
    skipped, and the node keeps running;
 4. 20 frames at 10 Hz: all received, every one either processed or dropped for a newer one
@@ -946,9 +947,17 @@ def main():
         poses = peer.got["poses"][0].poses
         check(len(poses) == len(ref_targets), f"poses: {len(poses)} for {len(ref_targets)} targets")
         for p, t in zip(poses, ref_targets):
-            best = t["input"]["best"]
-            check(np.allclose([p.position.x, p.position.y, p.position.z], [best["x"], best["y"], best["z"]],
-                              atol=1e-9), f"pose {p.position} is not target {t['rank']}'s best voxel {best}")
+            # targets.json's grasp pose (method gtd; the MCAP's too), else the best voxel.
+            want = t["pose"]["input"]["position"] if "pose" in t else t["input"]["best"]
+            check(np.allclose([p.position.x, p.position.y, p.position.z], [want["x"], want["y"], want["z"]],
+                              atol=1e-9), f"pose {p.position} is not target {t['rank']}'s pose in targets.json {want}")
+            if "pose" in t:
+                # The pose's z axis is the grasp pose's approach (out of the surface).
+                approach = t["pose"]["input"]["approach"]
+                q = p.orientation
+                z = [2 * (q.x * q.z + q.w * q.y), 2 * (q.y * q.z - q.w * q.x), 1 - 2 * (q.x * q.x + q.y * q.y)]
+                check(np.allclose(z, [approach["x"], approach["y"], approach["z"]], atol=1e-9),
+                      f"pose {p.orientation}: z axis {z} is not target {t['rank']}'s approach {approach}")
         tf = peer.got["tf"][0].transforms
         check(len(tf) == 1 and tf[0].header.frame_id == frame_id and tf[0].child_frame_id == "gtd_terrain"
               and stamp_of(tf[0].header) == (7, 123456789), f"tf: {tf}")
