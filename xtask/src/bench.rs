@@ -446,6 +446,30 @@ I/O and rendering. Then the speed goals of issue 28, each at its own thread coun
 status. --quick: 3 runs per case instead of 10. --json FILE: also write the results.
 Cases:";
 
+/// Runs `case` in its own process (`bench --case`, so that its peak RSS is its own), with
+/// `threads` rayon threads when given, and returns its JSON line.
+fn case_in_process(
+    exe: &std::path::Path,
+    case: &str,
+    runs: usize,
+    threads: Option<usize>,
+) -> Result<Value, String> {
+    let mut command = Command::new(exe);
+    command.args(["bench", "--case", case, &runs.to_string()]);
+    if let Some(n) = threads {
+        command.env("RAYON_NUM_THREADS", n.to_string());
+    }
+    let out = command.output().map_err(|e| e.to_string())?;
+    if !out.status.success() {
+        return Err(format!(
+            "bench case {case} failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        ));
+    }
+    let line = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(line.trim()).map_err(|e| format!("{case}: {e}: {line}"))
+}
+
 /// Runs every [`GOALS`] case at its thread count (`RAYON_NUM_THREADS` of its process) and
 /// prints one row per goal with its status.
 fn goal_rows(exe: &std::path::Path, runs: usize) -> Result<Vec<Value>, String> {
@@ -456,20 +480,7 @@ fn goal_rows(exe: &std::path::Path, runs: usize) -> Result<Vec<Value>, String> {
     );
     let mut rows = Vec::new();
     for (case, threads, goal_ms, rss_ceiling, what) in GOALS {
-        let out = Command::new(exe)
-            .args(["bench", "--case", case, &runs.to_string()])
-            .env("RAYON_NUM_THREADS", threads.to_string())
-            .output()
-            .map_err(|e| e.to_string())?;
-        if !out.status.success() {
-            return Err(format!(
-                "bench goal case {case} failed: {}",
-                String::from_utf8_lossy(&out.stderr)
-            ));
-        }
-        let line = String::from_utf8_lossy(&out.stdout);
-        let v: Value =
-            serde_json::from_str(line.trim()).map_err(|e| format!("{case}: {e}: {line}"))?;
+        let v = case_in_process(exe, case, runs, Some(threads))?;
         if let Some(why) = v["skipped"].as_str() {
             println!("{case:<24} skipped: {why}");
             rows.push(json!({"case": case, "skipped": why}));
@@ -541,19 +552,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         "case", "median ms", "min", "max", "RSS MB"
     );
     for (case, what) in CASES {
-        let out = Command::new(&exe)
-            .args(["bench", "--case", case, &runs.to_string()])
-            .output()
-            .map_err(|e| e.to_string())?;
-        if !out.status.success() {
-            return Err(format!(
-                "bench case {case} failed: {}",
-                String::from_utf8_lossy(&out.stderr)
-            ));
-        }
-        let line = String::from_utf8_lossy(&out.stdout);
-        let v: Value =
-            serde_json::from_str(line.trim()).map_err(|e| format!("{case}: {e}: {line}"))?;
+        let v = case_in_process(&exe, case, runs, None)?;
         if let Some(why) = v["skipped"].as_str() {
             println!("{case:<24} skipped: {why}");
         } else {

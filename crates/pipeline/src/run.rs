@@ -60,11 +60,7 @@ impl Plan {
         Ok(Self {
             gripper,
             grasp,
-            // As Config::ground_clearance, from the gripper validated above.
-            ground_clearance: config
-                .ground
-                .clearance
-                .unwrap_or(gripper.grasp_height / 3000.0),
+            ground_clearance: config.ground_clearance()?,
             curvature_radius: config.curvature_radius(),
         })
     }
