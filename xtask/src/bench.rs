@@ -42,7 +42,7 @@ pub const GOALS: [(&str, usize, f64, f64, &str); 5] = [
         "primitives-scenario1",
         1,
         430.0,
-        190.0,
+        213.0,
         "primitive_shapes_scan, scenario1: 10x the reference per core",
     ),
     (
@@ -63,7 +63,7 @@ pub const GOALS: [(&str, usize, f64, f64, &str); 5] = [
         "realtime-cycle",
         2,
         30.0,
-        66.0,
+        70.0,
         "real-time rig cycle, 2 threads",
     ),
 ];
